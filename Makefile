@@ -2,13 +2,16 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# the tested versions (constraints.txt, written by `make lock`); `make test-latest` empties it
+CONSTRAINTS ?= constraints.txt
+PYTEST_ARGS ?=
 
-.PHONY: venv test demo bench lint clean browser mutate mutate-hand coverage
+.PHONY: venv test test-latest lock demo bench lint clean browser mutate mutate-hand coverage
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(CONSTRAINTS)
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -e '.[test]' $(if $(CONSTRAINTS),-c $(CONSTRAINTS))
 	touch $(STAMP)
 
 venv: $(STAMP)
@@ -23,7 +26,23 @@ browser:
 
 test: $(STAMP) browser
 	$(BIN)/ruff check src tests benchmarks scripts
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q $(PYTEST_ARGS)
+
+# the same tests against the newest versions the index has today, in a venv of their own; the
+# check that the installed versions equal the lock is left out (it is what differs here)
+test-latest:
+	$(MAKE) test VENV=.venv-latest CONSTRAINTS= PYTEST_ARGS='-m "not lock"'
+
+# refresh constraints.txt: the newest versions, installed in a fresh venv, then written down
+# (run `make test` afterwards: it reinstalls .venv with them and tests them)
+lock:
+	rm -rf build/lock-venv
+	$(PY) -m venv build/lock-venv
+	build/lock-venv/bin/pip install --quiet --upgrade pip
+	build/lock-venv/bin/pip install --quiet '.[test]'
+	build/lock-venv/bin/python scripts/lock.py > constraints.txt.new
+	mv constraints.txt.new constraints.txt
+	rm -rf build/lock-venv
 
 # mutation testing of the physics and safety core (docs/mutation.md); outside `make test`: about
 # an hour on 2 cores. MUTATE_MODULES picks modules (default: all, in order of importance),
@@ -67,4 +86,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_evaluate.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache
+	rm -rf $(VENV) .venv-latest build *.egg-info src/*.egg-info .pytest_cache

@@ -12,7 +12,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "cuetune"
 
 #: the layers of docs/architecture.md, bottom first (top-level module or package names)
 LAYERS = [
-    {"errors", "fileio", "presets"},
+    {"errors", "fileio", "presets", "provenance"},
     {"frames", "tuning", "perception", "aircraft", "io"},
     {"records", "platform", "washout", "kernel", "metrics", "record_options", "cli_options",
      "phases", "recordsets"},
