@@ -17,7 +17,7 @@ LAYERS = [
     {"records", "platform", "washout", "kernel", "metrics", "record_options", "cli_options",
      "phases", "recordsets"},
     {"assess"},
-    {"optimise", "criteria", "trial", "study", "scenarios", "validation"},
+    {"optimise", "criteria", "trial", "study", "scenarios", "validation", "calibration"},
     {"ocp", "drive", "tuner", "campaign"},
     {"report"},
     {"demo", "phase1"},
