@@ -51,11 +51,13 @@ def tiny_record_csv(tmp_path: Path) -> Callable[..., Path]:
 def small_demo(tmp_path_factory: pytest.TempPathFactory):
     """The demo's whole pipeline at a small scale, run once per test session.
 
-    One training seed per training wind and one validation seed per validation wind (8 deck
-    landings on a real 2-worker LocalCluster), a 200-evaluation ladder; returns the
+    One training seed per training wind, one calibration and one validation seed per
+    validation wind (13 deck landings on a real 2-worker LocalCluster), a 200-evaluation
+    ladder; returns the
     :class:`cuetune.demo.DemoResult` (its folder is ``result.report.parent.parent``).
     """
     from cuetune.demo import run_demo
 
     out = tmp_path_factory.mktemp("demo") / "demo-out"
-    return run_demo(out, budget=200, train_seeds=1, validation_seeds=1, workers=2)
+    return run_demo(out, budget=200, train_seeds=1, validation_seeds=1, calibration_seeds=1,
+                    workers=2)

@@ -5,19 +5,32 @@ from __future__ import annotations
 import json
 
 import pandas as pd
+import pytest
 
-from cuetune.demo import TRAIN_WINDS_KT, VALIDATION_SEED_OFFSET, VALIDATION_WINDS_KT, demo_cases
+from cuetune.demo import (
+    CALIBRATION_SEED_OFFSET,
+    CALIBRATION_WINDS_KT,
+    TRAIN_WINDS_KT,
+    VALIDATION_SEED_OFFSET,
+    VALIDATION_WINDS_KT,
+    demo_cases,
+)
+from cuetune.errors import CuetuneError
 from cuetune.validation import flight_table
 
 
-def test_demo_cases_keep_training_and_validation_apart() -> None:
-    train, val = demo_cases(seed=3, train_seeds=4, validation_seeds=4)
+def test_demo_cases_keep_training_calibration_and_validation_apart() -> None:
+    train, cal, val = demo_cases(seed=3, train_seeds=4, validation_seeds=4, calibration_seeds=3)
     assert len(train) == 4 * len(TRAIN_WINDS_KT) and len(val) == 4 * len(VALIDATION_WINDS_KT)
-    assert not {c.hash for c in train} & {c.hash for c in val}
-    seeds_t = {c.inputs["seed"] for c in train}
-    seeds_v = {c.inputs["seed"] for c in val}
+    assert len(cal) == 3 * len(CALIBRATION_WINDS_KT)
+    hashes = [{c.hash for c in s} for s in (train, cal, val)]
+    assert not hashes[0] & hashes[1] and not hashes[0] & hashes[2] and not hashes[1] & hashes[2]
+    seeds_t, seeds_c, seeds_v = ({c.inputs["seed"] for c in s} for s in (train, cal, val))
     assert seeds_t == {3, 4, 5, 6} and min(seeds_v) == 3 + VALIDATION_SEED_OFFSET
-    assert not seeds_t & seeds_v
+    assert seeds_c == {3 + CALIBRATION_SEED_OFFSET + s for s in range(3)}
+    assert not seeds_t & seeds_v and not seeds_c & (seeds_t | seeds_v)
+    with pytest.raises(CuetuneError, match="training seeds"):
+        demo_cases(train_seeds=CALIBRATION_SEED_OFFSET + 1)
 
 
 def test_demo_reports_validation_flights(small_demo) -> None:
@@ -46,10 +59,29 @@ def test_demo_reports_validation_flights(small_demo) -> None:
     assert "search bounds" in html
     assert (res.report.parent / "figures" / "fidelity_envelope.png").is_file()
     saved = json.loads((res.report.parent / "validation.json").read_text())
-    assert saved["optimised"]["validation"]["flights"] == 5
+    assert saved["mts"]["optimised"]["validation"]["flights"] == 5
+    assert [c["mts"] for c in saved["calibration"]] == list(head.index)
+    assert "numba" in saved["versions"]
     flights = pd.read_csv(res.report.parent / "validation_flights.csv")
     assert len(flights) == 4 * 5
     # the flights are cached in the campaign folder and copied under readable names
-    assert len(list((out / "campaign" / "flights").glob("*.parquet"))) == 8
+    assert len(list((out / "campaign" / "flights").glob("*.parquet"))) == 13
     assert sorted(p.stem for p in (out / "records" / "validation").glob("*.parquet")) == \
         sorted(val_names)
+
+
+def test_demo_calibrates_every_rung_on_flights_apart(small_demo) -> None:
+    res = small_demo
+    cal_names = {r.name for r in res.calibration_records}
+    assert len(cal_names) == 5
+    assert not cal_names & {r.name for r in [*res.training, *res.validation_records]}
+    # every rung (as written to mts/) recomputed on the calibration flights by the assessment
+    # table, not by the calibration's own numbers: inside 95 % of every limit on each
+    table = flight_table(res.study.mts, res.calibration_records)
+    worst = table[["max_stroke_use_percent", "max_envelope_use_percent"]].max(axis=1)
+    assert (worst <= 95.0 + 1e-9).all(), table
+    for c in res.calibrations:
+        assert 0.0 < c.gain_scale <= 1.0
+        assert c.exceedance_bound == pytest.approx(1 / 6)
+    html = res.report.read_text()
+    assert "Calibration on 5 flights the optimiser never saw" in html

@@ -234,6 +234,10 @@ def test_provenance(study):
     assert "in memory; hash of the arrays" in h
     assert "&quot;amp&quot;" in h  # record metadata
     assert res.created in h
+    # the installed versions of what computed the numbers (constraints.txt pins them)
+    from importlib import metadata
+    for dist in ("numba", "scipy", "jsbsim", "pyarrow"):
+        assert f"{dist} {metadata.version(dist)}" in h, dist
 
 
 def test_ratings_correlations(many, one):

@@ -280,6 +280,35 @@ def test_cli_optimise_with_validation_flights(tmp_path: Path) -> None:
     assert r.returncode == 2 and "both a training and a validation" in r.stderr
 
 
+def test_cli_optimise_calibrates_on_its_own_flights(tmp_path: Path) -> None:
+    for s in range(2):
+        multisine_record(8.0, s, name=f"m{s}").save(tmp_path / f"m{s}.parquet")
+    (tmp_path / "cal").mkdir()
+    for s in (20, 21):  # four times stronger: the tuned gains must come down on them
+        multisine_record(8.0, s, scale=4.0, name=f"c{s}").save(tmp_path / "cal" / f"c{s}.parquet")
+    out, toml = tmp_path / "o.json", tmp_path / "best.toml"
+    cmd = [sys.executable, "-m", "cuetune.cli", "optimise", "--train", str(tmp_path / "m*.parquet"),
+           "--calibrate", str(tmp_path / "cal"), "--budget", "40", "--free", "surge",
+           "--json", str(out), "--out", str(toml)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(out.read_text())
+    (cal,) = d["calibration"]
+    assert cal["flights"] == 2 and 0 < cal["gain_scale"] < 1
+    assert cal["worst_use_percent"] <= 95.0 < cal["worst_use_tuned_percent"]
+    assert cal["exceedance_bound"] == pytest.approx(1 / 3)
+    best = {c["name"]: c["best"] for c in d["coefficients"]}
+    written = load_mts(toml)
+    assert written.translational.surge.k == pytest.approx(best["surge.k"] * cal["gain_scale"])
+    assert written.translational.surge.wn == pytest.approx(best["surge.wn"])
+    assert f"{d['best']} (uncalibrated)" in d["mts"] and "Calibration on 2 flight" in r.stdout
+    assert d["versions"]["numpy"] == np.__version__
+    # a calibration flight that is also a training flight is refused before any work
+    bad = [*cmd[:6], "--calibrate", str(tmp_path / "m1.parquet"), *cmd[8:]]
+    r = subprocess.run(bad, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "both a training and a calibration" in r.stderr, r.stderr
+
+
 # ---- the ladder's path: pulled inside the limits where the line leaves them -----------------
 def test_ladder_path_scales_gains_where_the_line_leaves_the_limits() -> None:
     from cuetune.optimise import _path

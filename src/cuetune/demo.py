@@ -10,9 +10,14 @@
    the training flights: mean VMPE over them, every limit at most 95 % used on every one of them
    (the worst case, :func:`cuetune.optimise.limit_statistic`): benign, intermediate,
    responsive, optimised.
-3. Score every rung on every validation flight (:mod:`cuetune.validation`): VMPE mean and
+3. Calibrate every rung on a third set of flights, the **calibration** set
+   (:data:`CALIBRATION_WINDS_KT` × :data:`CALIBRATION_SEEDS` seeds from
+   :data:`CALIBRATION_SEED_OFFSET`), which the optimiser never saw: its gains are scaled until
+   each calibration flight keeps 95 % of every limit (:mod:`cuetune.calibration`), so that a new
+   flight goes beyond with probability at most ``1/(M + 1)``.
+4. Score every rung on every validation flight (:mod:`cuetune.validation`): VMPE mean and
    spread, the share of flights inside every limit, the worst stroke and envelope use.
-4. Write the study of one validation flight per training wind (figures, metrics, signals) and
+5. Write the study of one validation flight per training wind (figures, metrics, signals) and
    append the validation section: the per-condition table and the fidelity envelope
    (:mod:`cuetune.report.validation`).
 """
@@ -22,13 +27,15 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
+from .calibration import Calibration, calibrate, prepare_calibration
 from .errors import CuetuneError
 from .optimise import OptimiseResult, ladder, optimise
+from .provenance import versions
 from .records import FlightRecord
 from .report.folder import write_study
 from .study import StudyResult, run_study
@@ -43,6 +50,12 @@ VALIDATION_WINDS_KT = (25.0, 30.0, 35.0, 40.0, 45.0)
 #: validation seeds per wind (seeds ``seed + VALIDATION_SEED_OFFSET + 0 ..``): 20 flights
 VALIDATION_SEEDS = 4
 VALIDATION_SEED_OFFSET = 1000
+#: the calibration flights cover the validation set's conditions (exchangeable with them):
+#: 4 seeds per wind, 20 flights, so a new flight goes beyond 95 % of a limit with probability
+#: at most 1/21 = 4.8 %
+CALIBRATION_WINDS_KT = VALIDATION_WINDS_KT
+CALIBRATION_SEEDS = 4
+CALIBRATION_SEED_OFFSET = 500
 #: the optimiser's budget (MTS evaluations, each on every training flight)
 DEMO_BUDGET = 4000
 #: what the demo's report says about its records
@@ -72,6 +85,9 @@ class DemoResult:
     study: StudyResult
     report: Path
     skipped: list[str]
+    #: the calibration flights and each rung's calibration on them (in the ladder's order)
+    calibration_records: list[FlightRecord] = field(default_factory=list)
+    calibrations: list[Calibration] = field(default_factory=list)
 
     def headline(self) -> pd.DataFrame:
         """Validation VMPE [%] per MTS (rows) and wind (columns), with mean, spread, training
@@ -107,19 +123,27 @@ class DemoResult:
 
 
 def demo_cases(seed: int = 0, train_seeds: int = TRAIN_SEEDS,
-               validation_seeds: int = VALIDATION_SEEDS) -> tuple[list, list]:
-    """The demo's training and validation flights as campaign cases (disjoint seeds)."""
+               validation_seeds: int = VALIDATION_SEEDS,
+               calibration_seeds: int = CALIBRATION_SEEDS) -> tuple[list, list, list]:
+    """The demo's training, calibration and validation flights as campaign cases (disjoint
+    seeds: training from ``seed``, calibration from ``seed + CALIBRATION_SEED_OFFSET``,
+    validation from ``seed + VALIDATION_SEED_OFFSET``)."""
     from .campaign import FlightCase
 
-    if not 1 <= train_seeds <= VALIDATION_SEED_OFFSET:
-        raise CuetuneError(f"training seeds per wind must be 1-{VALIDATION_SEED_OFFSET}")
+    if not 1 <= train_seeds <= CALIBRATION_SEED_OFFSET:
+        raise CuetuneError(f"training seeds per wind must be 1-{CALIBRATION_SEED_OFFSET}")
+    if not 1 <= calibration_seeds <= VALIDATION_SEED_OFFSET - CALIBRATION_SEED_OFFSET:
+        raise CuetuneError("calibration seeds per wind must be 1-"
+                           f"{VALIDATION_SEED_OFFSET - CALIBRATION_SEED_OFFSET}")
     if validation_seeds < 1:
         raise CuetuneError("validation seeds per wind must be at least 1")
     train = [FlightCase.make("deck-landing", seed=seed + s, wind_kt=w)
              for w in TRAIN_WINDS_KT for s in range(train_seeds)]
+    cal = [FlightCase.make("deck-landing", seed=seed + CALIBRATION_SEED_OFFSET + s, wind_kt=w)
+           for w in CALIBRATION_WINDS_KT for s in range(calibration_seeds)]
     val = [FlightCase.make("deck-landing", seed=seed + VALIDATION_SEED_OFFSET + s, wind_kt=w)
            for w in VALIDATION_WINDS_KT for s in range(validation_seeds)]
-    return train, val
+    return train, cal, val
 
 
 def _save_copies(records: list[FlightRecord], folder: Path) -> list[Path]:
@@ -151,7 +175,8 @@ def run_demo(out_dir: str | Path = "demo-out", seed: int = 0, budget: int = DEMO
              progress: Callable[[int, int, float, bool], None] | None = None,
              workers: int | None = None, scheduler: str | None = None,
              train_seeds: int = TRAIN_SEEDS, validation_seeds: int = VALIDATION_SEEDS,
-             fly_progress: FlyProgress | None = None) -> DemoResult:
+             fly_progress: FlyProgress | None = None,
+             calibration_seeds: int = CALIBRATION_SEEDS) -> DemoResult:
     """Run the demo into ``out_dir`` (campaign/, records/, mts/, report/); returns what it made.
 
     ``workers``/``scheduler`` choose where the flights are flown (a ``LocalCluster`` sized to
@@ -164,19 +189,24 @@ def run_demo(out_dir: str | Path = "demo-out", seed: int = 0, budget: int = DEMO
         raise CuetuneError(f"budget must be a positive number of evaluations, got {budget!r}")
     (out / "mts").mkdir(parents=True, exist_ok=True)
     say = say or (lambda _m: None)
-    train_cases, val_cases = demo_cases(seed, train_seeds, validation_seeds)
-    say(f"flying {len(train_cases)} training and {len(val_cases)} validation deck landings "
-        f"(JSBSim AH-1S, winds {', '.join(f'{w:g}' for w in VALIDATION_WINDS_KT)} kt; "
-        f"cached in {out / 'campaign'})")
-    flown = _fly(train_cases + val_cases, out, workers, scheduler, fly_progress)
-    skipped = [f"{c.inputs}" for c, r in zip(train_cases + val_cases, flown, strict=True)
-               if r is None]
-    train = [r for r in flown[:len(train_cases)] if r is not None]
-    val = [r for r in flown[len(train_cases):] if r is not None]
-    if len(train) < 2 or not val:
+    train_cases, cal_cases, val_cases = demo_cases(seed, train_seeds, validation_seeds,
+                                                   calibration_seeds)
+    cases = train_cases + cal_cases + val_cases
+    say(f"flying {len(train_cases)} training, {len(cal_cases)} calibration and "
+        f"{len(val_cases)} validation deck landings (JSBSim AH-1S, winds "
+        f"{', '.join(f'{w:g}' for w in VALIDATION_WINDS_KT)} kt; cached in "
+        f"{out / 'campaign'})")
+    flown = _fly(cases, out, workers, scheduler, fly_progress)
+    skipped = [f"{c.inputs}" for c, r in zip(cases, flown, strict=True) if r is None]
+    n_t, n_c = len(train_cases), len(cal_cases)
+    train = [r for r in flown[:n_t] if r is not None]
+    cal = [r for r in flown[n_t:n_t + n_c] if r is not None]
+    val = [r for r in flown[n_t + n_c:] if r is not None]
+    if len(train) < 2 or not cal or not val:
         raise CuetuneError(f"too few flights stayed in their task ({len(train)} training, "
-                           f"{len(val)} validation)")
+                           f"{len(cal)} calibration, {len(val)} validation)")
     paths = (_save_copies(train, out / "records" / "train")
+             + _save_copies(cal, out / "records" / "calibration")
              + _save_copies(val, out / "records" / "validation"))
     say(f"deriving the ladder benign -> optimised on the {len(train)} training flights (mean "
         f"VMPE; every limit within 95 % on every one of them)")
@@ -184,14 +214,20 @@ def run_demo(out_dir: str | Path = "demo-out", seed: int = 0, budget: int = DEMO
                    progress=progress, name="optimum")
     # kept before the ladder is built: an optimisation is the slow part, never lost
     opt.best.save(out / "mts" / "optimum.toml")
-    sets, table, _ = ladder(train, "heliflight-r-baseline", "heliflight-r", rungs=4,
-                            optimum=opt.best)
+    tuned, table, _ = ladder(train, "heliflight-r-baseline", "heliflight-r", rungs=4,
+                             optimum=opt.best)
+    say(f"calibrating every rung on the {len(cal)} calibration flights (its gains scaled until "
+        f"each keeps 95 % of every limit)")
+    prepared = prepare_calibration(cal, "heliflight-r")
+    calibrations = [calibrate(m, prepared) for m in tuned]
+    sets = [c.mts for c in calibrations]
     mts_paths = [m.save(out / "mts" / f"{m.name}.toml") for m in sets]
     say(f"scoring every MTS on the {len(val)} validation flights")
     tf = flight_table(sets, train, "heliflight-r")
     vf = flight_table(sets, val, "heliflight-r")
     validation = Validation(training=summarise(tf), validation=summarise(vf),
                             training_flights=tf, validation_flights=vf)
+    as_tuned = summarise(flight_table(tuned, val, "heliflight-r"))
     conditions = pd.DataFrame([_condition(r) for r in val])
     shown = [next(r for r in val if _condition(r)["wind_kt"] == w) for w in TRAIN_WINDS_KT
              if any(_condition(r)["wind_kt"] == w for r in val)]
@@ -207,22 +243,46 @@ def run_demo(out_dir: str | Path = "demo-out", seed: int = 0, budget: int = DEMO
                       mts_sources=[str(p) for p in mts_paths], description=DEMO_NOTE)
     report = write_study(study, out / "report", command_line="cuetune demo")
     _append_validation(report, validation, conditions, len(train), skipped,
-                       opt.bounds_table() if opt is not None else None)
+                       opt.bounds_table() if opt is not None else None,
+                       calibration_frame(calibrations, as_tuned, validation.validation))
     return DemoResult(training=train, validation_records=val, record_paths=paths,
                       mts_paths=mts_paths, ladder_table=table, optimisation=opt,
                       validation=validation, conditions=conditions, study=study, report=report,
-                      skipped=skipped)
+                      skipped=skipped, calibration_records=cal, calibrations=calibrations)
+
+
+def calibration_frame(calibrations: list[Calibration], as_tuned: pd.DataFrame,
+                      calibrated: pd.DataFrame) -> pd.DataFrame:
+    """Per rung: its gain scale, the calibration flights' worst limit use and the validation
+    numbers as tuned and as calibrated (:func:`cuetune.validation.summarise` frames)."""
+    t, c = as_tuned.set_index("mts"), calibrated.set_index("mts")
+    rows = []
+    for cal in calibrations:
+        name = cal.mts.name
+        rows.append({"mts": name, "gain_scale": cal.gain_scale,
+                     "calibration_flights": len(cal.flights),
+                     "calibration_worst_use_tuned_percent": 100 * float(cal.use_tuned.max()),
+                     "calibration_worst_use_percent": 100 * float(cal.use.max()),
+                     "exceedance_bound": cal.exceedance_bound,
+                     "validation_vmpe_tuned": float(t.loc[name, "vmpe_mean"]),
+                     "validation_vmpe": float(c.loc[name, "vmpe_mean"]),
+                     "validation_inside_tuned": int(t.loc[name, "inside_count"]),
+                     "validation_inside": int(c.loc[name, "inside_count"]),
+                     "validation_flights": int(c.loc[name, "flights"])})
+    return pd.DataFrame(rows)
 
 
 def _append_validation(report: Path, val: Validation, conditions: pd.DataFrame,
                        n_train: int, skipped: list[str],
-                       bounds: pd.DataFrame | None = None) -> None:
+                       bounds: pd.DataFrame | None = None,
+                       calibration: pd.DataFrame | None = None) -> None:
     """The validation section of the report, and its numbers beside it (CSV, JSON)."""
     from .fileio import save_frame, write_text_atomically
     from .report.figures import save_figure
     from .report.html import _figure_html, append_section
     from .report.validation import (
         bounds_html,
+        calibration_html,
         condition_table,
         fidelity_envelope_figure,
         validation_html,
@@ -236,15 +296,22 @@ def _append_validation(report: Path, val: Validation, conditions: pd.DataFrame,
             f"each). For an MTS chosen without them a new flight of the task would exceed the "
             f"worst training use with probability 1/(N+1) = "
             f"{exceedance_probability(n_train):.3f}, but the optimiser chose this one with them, "
-            f"so only flights it never saw tell: the validation flights are other seeds, at the "
+            f"so each rung is then calibrated on flights it never saw (below), and only "
+            f"flights neither step saw tell: the validation flights are other seeds, at the "
             f"training winds and between them.")
     if skipped:
         note += f" {len(skipped)} flight(s) left their task in JSBSim and are not used."
     fragment = validation_html(val.validation, val.training, cond, _figure_html(fig), note)
+    if calibration is not None:
+        fragment += calibration_html(calibration)
     if bounds is not None:
         fragment += bounds_html(bounds)
     append_section(report, fragment, "validation", "Validation on held-out flights")
     save_frame(val.validation_flights, folder / "validation_flights.csv")
     save_frame(cond, folder / "validation_conditions.csv")
+    payload = {"mts": val.to_dict(),
+               "calibration": None if calibration is None
+               else calibration.to_dict(orient="records"),
+               "versions": versions()}
     write_text_atomically(folder / "validation.json",
-                          json.dumps(val.to_dict(), indent=2, default=float) + "\n")
+                          json.dumps(payload, indent=2, default=float) + "\n")

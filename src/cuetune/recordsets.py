@@ -79,10 +79,12 @@ def expand_record_paths(items: Iterable[str | Path], what: str = "records") -> l
     return out
 
 
-def disjoint(train: Iterable[Path], validate: Iterable[Path]) -> None:
-    """Refuse validation records that are also training records (no honest validation)."""
+def disjoint(train: Iterable[Path], validate: Iterable[Path], second: str = "validation",
+             first: str = "training") -> None:
+    """Refuse a record named in two of the sets (training, calibration, validation): a
+    validation or calibration flight must be one the optimiser never saw."""
     common = {p.resolve() for p in train} & {p.resolve() for p in validate}
     if common:
-        first = sorted(common)[0]
-        raise CuetuneError(f"{first} is both a training and a validation record; validation "
+        first_path = sorted(common)[0]
+        raise CuetuneError(f"{first_path} is both a {first} and a {second} record; {second} "
                            "flights must be flights the optimiser never saw")

@@ -11,24 +11,62 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..errors import CuetuneError
+from ..provenance import versions
 from ..recordsets import disjoint, expand_record_paths
 from ..validation import Validation, exceedance_probability
 from ._common import _load_records, _pct, console
 
 
 def training_and_validation(records: list[Path] | None, train: list[str] | None,
-                            validate: list[str] | None, ropts: Any
-                            ) -> tuple[list[Any], list[Any]]:
-    """Load the training records (positional and ``--train``) and the ``--validate`` ones."""
+                            validate: list[str] | None, ropts: Any,
+                            calibrate: list[str] | None = None
+                            ) -> tuple[list[Any], list[Any], list[Any]]:
+    """Load the training records (positional and ``--train``), the ``--validate`` ones and the
+    ``--calibrate`` ones; no flight may be in two of the sets."""
     train_paths = expand_record_paths([*(records or []), *(train or [])], "--train")
     if not train_paths:
         raise CuetuneError("give the training flights: record files, globs, folders or a "
                            "campaign folder (as arguments or with --train)")
     val_paths = expand_record_paths(validate or [], "--validate")
+    cal_paths = expand_record_paths(calibrate or [], "--calibrate")
     disjoint(train_paths, val_paths)
+    disjoint(train_paths, cal_paths, "calibration")
+    disjoint(cal_paths, val_paths, "validation", first="calibration")
     recs = _load_records(train_paths, ropts)
     vals = _load_records(val_paths, ropts, say_offset=False) if val_paths else []
-    return recs, vals
+    cals = _load_records(cal_paths, ropts, say_offset=False) if cal_paths else []
+    return recs, vals, cals
+
+
+def calibrate_sets(sets: list[Any], flights: list[Any], platform: Any, margin: float
+                   ) -> list[Any]:
+    """Each MTS calibrated on the flights (prepared once): :func:`cuetune.calibration.calibrate`.
+    """
+    from ..calibration import calibrate, prepare_calibration
+
+    prepared = prepare_calibration(flights, platform)
+    return [calibrate(m, prepared, margin=margin) for m in sets]
+
+
+def print_calibration(cals: list[Any]) -> None:
+    """Per MTS: its gain scale and the calibration flights' worst limit use before and after."""
+    n = len(cals[0].flights)
+    t = Table(title=escape(f"Calibration on {n} flight(s) the optimiser never saw: every gain "
+                           f"k times the scale, each flight at most "
+                           f"{100 * cals[0].limit:.0f} % of every limit"),
+              title_justify="left")
+    for h in ("MTS", "gain scale", "worst use as tuned %", "worst use calibrated %",
+              "worst flight"):
+        t.add_column(h, justify="left" if h in ("MTS", "worst flight") else "right")
+    for c in cals:
+        d = c.to_dict()
+        t.add_row(escape(c.mts.name), f"{c.gain_scale:.4f}", _pct(d["worst_use_tuned_percent"]),
+                  _pct(d["worst_use_percent"]), escape(d["worst_flight"]))
+    console.print(t)
+    console.print(
+        f"a new flight of the task (exchangeable with the calibration flights) goes beyond "
+        f"{100 * cals[0].limit:.0f} % of a limit with probability at most 1/({n}+1) = "
+        f"{cals[0].exceedance_bound:.3f} (split conformal, docs/robust.md)", highlight=False)
 
 
 def print_bounds(table: pd.DataFrame) -> None:
@@ -110,20 +148,27 @@ def _limit_rule(prob: Any) -> dict[str, Any]:
             "exceedance_probability_of_worst": exceedance_probability(len(prob.preps))}
 
 
-def optimise_payload(result: Any, val: Validation) -> dict[str, Any]:
-    """JSON of ``optimise``: best MTS, bounds with ``at_bound``, training/validation numbers."""
+def optimise_payload(result: Any, val: Validation, calibrations: list[Any] | None = None
+                     ) -> dict[str, Any]:
+    """JSON of ``optimise``: best MTS, bounds with ``at_bound``, calibration (when asked),
+    training/validation numbers and the versions of what computed them."""
     bt = result.bounds_table()
     return {"best": result.best.name, "start": result.start.name,
             "interrupted": result.interrupted, "evaluations": result.evaluations,
             "seconds": result.seconds, "limit_constraint": _limit_rule(result.problem),
             "coefficients": bt.to_dict(orient="records"),
-            "at_bound": result.at_bound(), "mts": val.to_dict()}
+            "at_bound": result.at_bound(),
+            "calibration": [c.to_dict() for c in calibrations or []] or None,
+            "mts": val.to_dict(), "versions": versions()}
 
 
 def ladder_payload(sets: list[Any], table: pd.DataFrame, result: Any | None,
-                   val: Validation) -> dict[str, Any]:
-    """JSON of ``ladder``: the rungs, the optimum's bounds, training/validation numbers."""
-    out: dict[str, Any] = {"rungs": table.to_dict(orient="records"), "mts": val.to_dict()}
+                   val: Validation, calibrations: list[Any] | None = None) -> dict[str, Any]:
+    """JSON of ``ladder``: the rungs, the optimum's bounds, the rungs' calibration (when asked),
+    training/validation numbers and the versions."""
+    out: dict[str, Any] = {"rungs": table.to_dict(orient="records"), "mts": val.to_dict(),
+                           "calibration": [c.to_dict() for c in calibrations or []] or None,
+                           "versions": versions()}
     if result is not None:
         out.update(limit_constraint=_limit_rule(result.problem),
                    coefficients=result.bounds_table().to_dict(orient="records"),

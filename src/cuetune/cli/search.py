@@ -27,9 +27,11 @@ from ._common import (
     err_console,
 )
 from ._robust import (
+    calibrate_sets,
     ladder_payload,
     optimise_payload,
     print_bounds,
+    print_calibration,
     print_validation,
     training_and_validation,
     validate_sets,
@@ -65,6 +67,9 @@ _TRAIN_HELP = ("Training flights: a record, a quoted glob, a folder or a campaig
                "(repeatable; adds to the arguments)")
 _VALIDATE_HELP = ("Validation flights the optimiser never sees, reported per MTS: a record, a "
                   "quoted glob, a folder or a campaign folder (repeatable)")
+_CALIBRATE_HELP = ("Calibration flights the optimiser never sees (a record, a quoted glob, a "
+                   "folder or a campaign folder; repeatable): the tuned gains are scaled down "
+                   "until each of them keeps 1 - margin of every limit (docs/robust.md)")
 _QUANTILE_HELP = ("The limit constraint holds on this quantile of the training flights' peak "
                   "uses (0.5-1); default: on every flight (the worst)")
 _BOUNDS_HELP = "TOML of search bounds per coefficient, \"surge.k\" = [0.1, 0.8]"
@@ -102,6 +107,7 @@ def optimise(
     name: Annotated[str | None, typer.Option(help="Name of the best MTS")] = None,
     train: Annotated[list[str] | None, typer.Option(help=_TRAIN_HELP)] = None,
     validate: Annotated[list[str] | None, typer.Option(help=_VALIDATE_HELP)] = None,
+    calibrate: Annotated[list[str] | None, typer.Option(help=_CALIBRATE_HELP)] = None,
     limit_quantile: Annotated[float | None, typer.Option(help=_QUANTILE_HELP)] = None,
     bounds: Annotated[Path | None, typer.Option(help=_BOUNDS_HELP)] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help=_JSON_HELP)] = None,
@@ -121,7 +127,7 @@ def optimise(
     _check_out(history, (".csv",), "--history")
     _check_out(json_out, (".json",), "--json")
     bnds = load_bounds(bounds) if bounds else None
-    recs, vals = training_and_validation(records, train, validate, ropts)
+    recs, vals, cals = training_and_validation(records, train, validate, ropts, calibrate)
     if objective == "vmpe":
         from ..assess import check_vmpe_possible
 
@@ -146,18 +152,26 @@ def optimise(
                       f"({robust} over records): {best_value:.4g} {prob.objective_unit}",
                       highlight=False)
         print_bounds(result.bounds_table())
-    val = validate_sets([result.start, result.best], recs, vals or None, result.problem)
+    best, shown, calibrations = result.best, [result.start, result.best], []
+    if cals:
+        calibrations = calibrate_sets([best], cals, result.problem.platform, margin)
+        print_calibration(calibrations)
+        best = calibrations[0].mts
+        # the tuned optimum, renamed, beside the calibrated one that is written
+        shown = [result.start, best,
+                 result.best.with_tuned({}, name=f"{best.name} (uncalibrated)")]
+    val = validate_sets(shown, recs, vals or None, result.problem)
     if not result.interrupted:
         print_validation(val, margin)
     if json_out:
-        write_json(json_out, optimise_payload(result, val))
+        write_json(json_out, optimise_payload(result, val, calibrations))
     if out:
-        result.best.save(out)
+        best.save(out)
         if not result.interrupted:
             console.print(f"best MTS written to {escape(str(out))}", highlight=False,
                           soft_wrap=True)
     else:
-        console.print(escape(result.best.to_toml()), highlight=False)
+        console.print(escape(best.to_toml()), highlight=False)
     if history:
         from ..fileio import write_atomically
 
@@ -198,6 +212,7 @@ def ladder(
         help="Comma-separated axes, or dominant; default all")] = None,
     train: Annotated[list[str] | None, typer.Option(help=_TRAIN_HELP)] = None,
     validate: Annotated[list[str] | None, typer.Option(help=_VALIDATE_HELP)] = None,
+    calibrate: Annotated[list[str] | None, typer.Option(help=_CALIBRATE_HELP)] = None,
     limit_quantile: Annotated[float | None, typer.Option(help=_QUANTILE_HELP)] = None,
     bounds: Annotated[Path | None, typer.Option(help=_BOUNDS_HELP)] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help=_JSON_HELP)] = None,
@@ -219,7 +234,7 @@ def ladder(
         raise CuetuneError(f"{out_dir}: exists and is not a folder")
     _check_out(json_out, (".json",), "--json")
     bnds = load_bounds(bounds) if bounds else None
-    recs, vals = training_and_validation(records, train, validate, ropts)
+    recs, vals, cals = training_and_validation(records, train, validate, ropts, calibrate)
     from ..assess import check_vmpe_possible
 
     check_vmpe_possible(recs, platform, _axes(axes))
@@ -237,10 +252,19 @@ def ladder(
             _interrupted_exit(f"{exc}; no ladder written")
     else:
         sets, table, _ = run_ladder(recs, mts, platform, rungs=rungs, optimum=opt, **kw)
+    from ..optimise import make_problem
+
+    keep = {k: kw[k] for k in ("free", "axes", "robust", "margin", "bounds", "limit_quantile")}
+    prob = result.problem if result is not None else make_problem(recs, mts, platform, **keep)
+    calibrations = calibrate_sets(sets, cals, prob.platform, margin) if cals else []
+    if calibrations:
+        sets = [c.mts for c in calibrations]
     out_dir.mkdir(parents=True, exist_ok=True)
     first = table.iloc[0]
     t = Table(title=escape(f"Ladder: {first['objective_key']} [{first['objective_unit']}], "
-                           f"rungs within {LADDER_TOLERANCE:g} of a step of their targets"),
+                           f"rungs within {LADDER_TOLERANCE:g} of a step of their targets"
+                           + (" (as tuned; the files hold the calibrated rungs)"
+                              if calibrations else "")),
               title_justify="left")
     for h in ("rung", "name", f"objective [{first['objective_unit']}]", "VMPE_NRMSE %", "ρ",
               "worst limit %", "file"):
@@ -255,14 +279,12 @@ def ladder(
     console.print(_LIMIT_NOTE, highlight=False)
     if result is not None and not result.interrupted:
         print_bounds(result.bounds_table())
-    from ..optimise import make_problem
-
-    keep = {k: kw[k] for k in ("free", "axes", "robust", "margin", "bounds", "limit_quantile")}
-    prob = result.problem if result is not None else make_problem(recs, mts, platform, **keep)
+    if calibrations:
+        print_calibration(calibrations)
     val = validate_sets(sets, recs, vals or None, prob)
     print_validation(val, margin)
     if json_out:
-        write_json(json_out, ladder_payload(sets, table, result, val))
+        write_json(json_out, ladder_payload(sets, table, result, val, calibrations))
     if result is not None and result.interrupted:
         _interrupted_exit(
             f"interrupted after {result.evaluations} evaluations in {result.seconds:.1f} s: "

@@ -141,7 +141,7 @@ def demo(
         fly.close()
     _print_validation_headline(res)
     console.print(f"records: {escape(str(res.record_paths[0].parent.parent))} (train/, "
-                  f"validation/); MTS files: {escape(str(res.mts_paths[0].parent))}",
+                  f"calibration/, validation/); MTS files: {escape(str(res.mts_paths[0].parent))}",
                   highlight=False)
     console.print(f"report: [bold]{escape(str(res.report))}[/]", highlight=False)
     if phase == "all":
@@ -161,9 +161,10 @@ def demo(
 def _print_validation_headline(res: Any) -> None:
     """The demo's table: validation VMPE and correlation per MTS and wind, flights inside."""
     head = res.headline()
-    n_train = len(res.training)
+    n_train, n_cal = len(res.training), len(res.calibration_records)
     t = Table(title=escape(f"VMPE_NRMSE [%] (Eqn 14) on the validation flights (mean per wind; "
-                           f"tuned on {n_train} training flights)"), title_justify="left")
+                           f"tuned on {n_train} training flights, calibrated on {n_cal})"),
+              title_justify="left")
     t.add_column("MTS")
     for c in head.columns:
         t.add_column(escape(str(c)), justify="right")
@@ -182,6 +183,11 @@ def _print_validation_headline(res: Any) -> None:
     for m, row in rho.iterrows():
         t.add_row(escape(str(m)), *(f"{v:.3f}" for v in row))
     console.print(t)
+    if res.calibrations:
+        scales = ", ".join(f"{c.mts.name} {c.gain_scale:.3f}" for c in res.calibrations)
+        console.print(f"gain scales from the calibration flights: {scales}; a new flight goes "
+                      f"beyond 95 % of a limit with probability at most 1/({n_cal}+1) = "
+                      f"{res.calibrations[0].exceedance_bound:.3f}", highlight=False)
     if res.skipped:
         console.print(f"{len(res.skipped)} flight(s) left their task in JSBSim and are not "
                       "used", highlight=False)

@@ -23,6 +23,7 @@ import numpy as np
 
 from .. import __version__
 from ..metrics import EXCLUDE_FACTOR, NEAR_LIMIT_PERCENT
+from ..provenance import versions_line
 from ..tuning import CHANNELS, ROTATIONAL, TRANSLATIONAL
 
 if TYPE_CHECKING:
@@ -387,6 +388,7 @@ def _provenance(result: StudyResult, command_line: str | None) -> str:
                                   f"({result.thresholds.source})"),
         ("Python / numpy", f"{sys.version.split()[0]} / {_np.__version__} on "
                            f"{_platform.platform()}"),
+        ("package versions", versions_line()),
     ]
     out = ['<table id="provenance-table">']
     out += [f'<tr><th class="l">{escape(k)}</th><td class="l"><code>{escape(v)}</code></td></tr>'

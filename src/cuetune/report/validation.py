@@ -159,3 +159,32 @@ def bounds_html(table: pd.DataFrame) -> str:
                      f"<td>{r['upper']:.4g}</td><td>{flag}</td></tr>")
     parts.append("</table>")
     return "\n".join(parts)
+
+
+def calibration_html(table: pd.DataFrame) -> str:
+    """Each rung's calibration: gain scale, calibration flights' worst use, validation numbers
+    as tuned and as calibrated (:func:`cuetune.demo.calibration_frame`)."""
+    e = html.escape
+    n = int(table["calibration_flights"].iloc[0])
+    bound = float(table["exceedance_bound"].iloc[0])
+    parts = [f"<h2>Calibration on {n} flights the optimiser never saw</h2>",
+             "<p>Every gain k of a rung is multiplied by one scale, the largest at which each "
+             "calibration flight keeps 95 % of every envelope limit and actuator stroke "
+             "(cuetune.calibration). If the calibration flights and a new flight of the task "
+             f"are exchangeable, the new flight goes beyond 95 % of a limit with probability at "
+             f"most 1/({n}+1) = {bound:.3f} (split conformal; docs/robust.md). The validation "
+             "columns show what calibration costs and buys on flights neither step saw.</p>",
+             "<table><tr><th>MTS</th><th>gain scale</th><th>calibration worst use, tuned → "
+             "calibrated [%]</th><th>validation VMPE, tuned → calibrated [%]</th>"
+             "<th>validation flights inside, tuned → calibrated</th></tr>"]
+    for _, r in table.iterrows():
+        m = int(r["validation_flights"])
+        parts.append(
+            f"<tr><td>{e(str(r['mts']))}</td><td>{r['gain_scale']:.4f}</td>"
+            f"<td>{r['calibration_worst_use_tuned_percent']:.1f} → "
+            f"{r['calibration_worst_use_percent']:.1f}</td>"
+            f"<td>{r['validation_vmpe_tuned']:.2f} → {r['validation_vmpe']:.2f}</td>"
+            f"<td>{int(r['validation_inside_tuned'])}/{m} → {int(r['validation_inside'])}/{m}"
+            "</td></tr>")
+    parts.append("</table>")
+    return "\n".join(parts)
