@@ -36,7 +36,7 @@ it looks like and the option that fixes it (``--unit p=deg/s``, ``--map fz=-Nz``
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -386,14 +386,29 @@ def check_specific_force(f: np.ndarray, euler: np.ndarray | None, cols: Mapping[
     must stay within ± :data:`MAX_VERTICAL_SPEED_M_S`: a zero-g parabola, a 2 g pull-up or
     inverted flight pass; a unit (ft/s², g) or a load factor's sign that explains the mean
     (within :data:`FIX_TOL`) fails with the fix, computed per column (:func:`_column_fix`).
-    Without the attitude, the median ``|f|`` and the mean ``f_z``.
+    Without the attitude, the median ``|f|`` and the mean ``f_z``
+    (:func:`_check_force_magnitude`).
 
     Returns
     -------
     list of str: notes (a record whose mean vertical force is far from −g but plausible).
     """
+    if euler is None:
+        _check_force_magnitude(f, cols, where, eqn1)
+        return []
+    phi, th = euler[:, 0], euler[:, 1]
+    v = _time_mean(t, _down(f, phi, th))
+    if abs(v + G0) <= VERTICAL_TOL:
+        return []
     names = _f_names(cols, eqn1)
-    fz_unit = cols["fz"].unit if "fz" in cols else None
+    what = (f"the specific force {_names(cols, names)} rotated to the vertical averages "
+            f"{v:.3g} m/s^2, not about -9.81 (up)")
+    _fail_on_a_fix(f, phi, th, t, cols, where, what, eqn1, angles)
+    return _vertical_speed_verdict(f, phi, th, t, cols, where, what, eqn1)
+
+
+def _hypotheses(f: np.ndarray, eqn1: bool) -> dict[str, np.ndarray]:
+    """The specific force as it would be if each usual mistake were fixed (unit, sign)."""
     hyps: dict[str, np.ndarray] = {
         "ft/s^2": f * FT,
         "g": f * G0,
@@ -402,79 +417,98 @@ def check_specific_force(f: np.ndarray, euler: np.ndarray | None, cols: Mapping[
     }
     if eqn1:  # the sign of a load factor does not arise from body states
         hyps = {k: v for k, v in hyps.items() if not k.startswith("sign")}
+    return hyps
 
-    def fixes(h: str) -> tuple[str, str]:
-        if h == "ft/s^2":
-            extra = " --unit u=ft/s --unit v=ft/s --unit w=ft/s" if eqn1 else ""
-            return "look like ft/s^2", _unit_fix(cols, names, "ft/s^2") + extra
-        if h == "g":
-            return "look like g", _unit_fix(cols, names, "g")
-        if h == "sign":
-            return ("has the other sign, like a load factor (+1 in level flight)",
-                    f"give {_map_neg(cols)}")
-        unit = "" if fz_unit else " --unit fx=g --unit fy=g --unit fz=g"
-        return ("look like load factors in g with fz of the other sign (+1 level)",
-                f"give {_map_neg(cols)}{unit}")
 
-    if euler is not None:
-        phi, th = euler[:, 0], euler[:, 1]
+def _hypothesis_fix(h: str, cols: Mapping[str, Column], eqn1: bool) -> tuple[str, str]:
+    """What the columns look like under hypothesis ``h`` and the option that fixes them."""
+    names = _f_names(cols, eqn1)
+    if h == "ft/s^2":
+        extra = " --unit u=ft/s --unit v=ft/s --unit w=ft/s" if eqn1 else ""
+        return "look like ft/s^2", _unit_fix(cols, names, "ft/s^2") + extra
+    if h == "g":
+        return "look like g", _unit_fix(cols, names, "g")
+    if h == "sign":
+        return ("has the other sign, like a load factor (+1 in level flight)",
+                f"give {_map_neg(cols)}")
+    unit = "" if "fz" in cols and cols["fz"].unit else " --unit fx=g --unit fy=g --unit fz=g"
+    return ("look like load factors in g with fz of the other sign (+1 level)",
+            f"give {_map_neg(cols)}{unit}")
 
-        def vertical(x: np.ndarray, scale: float = 1.0) -> float:
-            return _time_mean(t, _down(x, phi * scale, th * scale))
 
-        v = vertical(f)
-        if abs(v + G0) <= VERTICAL_TOL:
-            return []
-        what = (f"the specific force {_names(cols, names)} rotated to the vertical averages "
-                f"{v:.3g} m/s^2, not about -9.81 (up)")
-        res = {h: abs(vertical(x) + G0) for h, x in hyps.items()}
-        best = min(res, key=res.__getitem__)
-        if res[best] <= FIX_TOL:
-            if eqn1:
-                looks, fix = fixes(best)
-                _fail(where, f"{what}: they {looks}", fix)
-            _fail_per_column(f, phi, th, t, cols, where, what, best, fz_unit)
-        if abs(vertical(f, DEG) + G0) <= FIX_TOL:
-            _fail(where, f"{what} with the attitude {_names(cols, angles)} as read, "
-                  f"{vertical(f, DEG):.3g} m/s^2 if it is in degrees: the angles look like "
-                  "degrees", _unit_fix(cols, list(angles), "deg"))
-        swing = vertical_speed_swing(t, _down(f, phi, th)) if t is not None else math.inf
-        if t is not None and not eqn1:
-            # fz of the other sign that makes the flight twice as calm is the likelier story
-            flip = vertical_speed_swing(t, _down(hyps["sign"], phi, th))
-            if flip < 0.5 * swing:
-                _fail(where, f"{what}, and the vertical speed would change by {swing:.3g} m/s "
-                      f"over the record as read, {flip:.3g} m/s with fz of the other sign: fz "
-                      "has the other sign, like a load factor (+1 in level flight)",
-                      f"give {_map_neg(cols)}")
-        if swing <= 2 * MAX_VERTICAL_SPEED_M_S:
-            return [f"{what}: the vertical speed changes by up to {swing:.3g} m/s over the "
-                    f"record (within ±{MAX_VERTICAL_SPEED_M_S:g} m/s: a parabola, a pull-up?), "
-                    "so the record is taken as flown"]
-        how = (f" (the vertical speed would change by {swing:.3g} m/s, beyond "
-               f"±{MAX_VERTICAL_SPEED_M_S:g} m/s)" if t is not None else "")
-        _fail(where, what + how, "check the units and signs of the specific force and the "
-              "attitude (body axes x forward, y right, z down; f = -g z at rest)")
+def _fail_on_a_fix(f: np.ndarray, phi: np.ndarray, th: np.ndarray, t: np.ndarray | None,
+                   cols: Mapping[str, Column], where: str, what: str, eqn1: bool,
+                   angles: Sequence[str]) -> None:
+    """Raise when a unit or sign of the force, or the angles in degrees, explain the mean."""
+    fz_unit = cols["fz"].unit if "fz" in cols else None
+    res = {h: abs(_time_mean(t, _down(x, phi, th)) + G0)
+           for h, x in _hypotheses(f, eqn1).items()}
+    best = min(res, key=res.__getitem__)
+    if res[best] <= FIX_TOL:
+        if eqn1:
+            looks, fix = _hypothesis_fix(best, cols, eqn1)
+            _fail(where, f"{what}: they {looks}", fix)
+        _fail_per_column(f, phi, th, t, cols, where, what, best, fz_unit)
+    in_deg = _time_mean(t, _down(f, phi * DEG, th * DEG))
+    if abs(in_deg + G0) <= FIX_TOL:
+        _fail(where, f"{what} with the attitude {_names(cols, angles)} as read, "
+              f"{in_deg:.3g} m/s^2 if it is in degrees: the angles look like "
+              "degrees", _unit_fix(cols, list(angles), "deg"))
+
+
+def _vertical_speed_verdict(f: np.ndarray, phi: np.ndarray, th: np.ndarray,
+                            t: np.ndarray | None, cols: Mapping[str, Column], where: str,
+                            what: str, eqn1: bool) -> list[str]:
+    """A mean vertical force far from −g: flown (a note) if the vertical speed stays sane.
+
+    Fails when fz of the other sign would halve the vertical speed change, or when the change
+    leaves ± 2 :data:`MAX_VERTICAL_SPEED_M_S` (or cannot be told without ``t``).
+    """
+    swing = vertical_speed_swing(t, _down(f, phi, th)) if t is not None else math.inf
+    if t is not None and not eqn1:
+        # fz of the other sign that makes the flight twice as calm is the likelier story
+        flip = vertical_speed_swing(t, _down(f * np.array([1.0, 1.0, -1.0]), phi, th))
+        if flip < 0.5 * swing:
+            _fail(where, f"{what}, and the vertical speed would change by {swing:.3g} m/s "
+                  f"over the record as read, {flip:.3g} m/s with fz of the other sign: fz "
+                  "has the other sign, like a load factor (+1 in level flight)",
+                  f"give {_map_neg(cols)}")
+    if swing <= 2 * MAX_VERTICAL_SPEED_M_S:
+        return [f"{what}: the vertical speed changes by up to {swing:.3g} m/s over the "
+                f"record (within ±{MAX_VERTICAL_SPEED_M_S:g} m/s: a parabola, a pull-up?), "
+                "so the record is taken as flown"]
+    how = (f" (the vertical speed would change by {swing:.3g} m/s, beyond "
+           f"±{MAX_VERTICAL_SPEED_M_S:g} m/s)" if t is not None else "")
+    _fail(where, what + how, "check the units and signs of the specific force and the "
+          "attitude (body axes x forward, y right, z down; f = -g z at rest)")
+    return []
+
+
+def _check_force_magnitude(f: np.ndarray, cols: Mapping[str, Column], where: str,
+                           eqn1: bool) -> None:
+    """Without the attitude: the median ``|f|`` within 0.3-3 g and the mean ``f_z`` < −0.2 g.
+
+    A failure names the unit or sign that brings them to 0.5-2 g pointing up, if one does.
+    """
     mag = np.linalg.norm(f, axis=1)
     med = float(np.median(mag))
     fz_mean = float(np.mean(f[:, 2]))
-    ok = 0.3 * G0 <= med <= 3.0 * G0 and fz_mean < -0.2 * G0
-    if ok:
-        return []
-    what = (f"the specific force {_names(cols, names)} has a median magnitude of {med:.3g} "
-            f"m/s^2 and a mean z of {fz_mean:.3g} m/s^2, not about 9.81 pointing up (-z)")
-    for h, x in hyps.items():
+    if 0.3 * G0 <= med <= 3.0 * G0 and fz_mean < -0.2 * G0:
+        return
+    what = (f"the specific force {_names(cols, _f_names(cols, eqn1))} has a median magnitude "
+            f"of {med:.3g} m/s^2 and a mean z of {fz_mean:.3g} m/s^2, not about 9.81 pointing "
+            "up (-z)")
+    for h, x in _hypotheses(f, eqn1).items():
         m2 = float(np.median(np.linalg.norm(x, axis=1)))
         z2 = float(np.mean(x[:, 2]))
         if 0.5 * G0 <= m2 <= 2.0 * G0 and z2 < -0.5 * G0:
-            looks, fix = fixes(h)
+            looks, fix = _hypothesis_fix(h, cols, eqn1)
             if h == "sign":
                 _fail(where, f"{what}: fz {looks}", fix)
             _fail(where, f"{what}: they {looks} (without the attitude the record cannot tell "
                   "the unit of fx, fy apart from fz's: they are taken to share it)", fix)
     _fail(where, what, "check the units and signs of the specific force (body axes, z down; "
           "f = -g z at rest)")
-    return []
 
 
 def _fail_per_column(f: np.ndarray, phi: np.ndarray, th: np.ndarray, t: np.ndarray | None,
@@ -527,3 +561,50 @@ def check_omega_dot(file_od: Mapping[str, np.ndarray], derived: np.ndarray,
             _fail(where, f"column {_names(cols, [c])} is {slope:.3g} times the derivative of "
                   f"the rates: it looks like deg/s^2", _unit_fix(cols, [c], "deg/s^2")
                   + " (or use the derivative: --omega-dot derive)")
+
+
+# ---------------------------------------------------------------------------------------------
+# the loader's stage "check": the checks above, in the order load_record runs them
+# ---------------------------------------------------------------------------------------------
+def columns_read(data: Mapping[str, str], units: Mapping[str, str | None],
+                 negated: Iterable[str], used: Sequence[str]) -> dict[str, Column]:
+    """Where each used signal came from (``-header`` when negated), for the checks' messages."""
+    negated = set(negated)
+    return {c: Column(("-" if c in negated else "") + data[c], units[c]) for c in used}
+
+
+def check_samples(t: np.ndarray, si: Mapping[str, np.ndarray], cols: Mapping[str, Column],
+                  rows: np.ndarray, where: str) -> None:
+    """Before resampling: the time step (:func:`check_time`) and samples no flight can have
+    (:func:`check_impossible_samples`), naming the file's ``rows``."""
+    check_time(t, cols["t"], where)
+    check_impossible_samples(si, cols, rows, where)
+
+
+def check_signals(t: np.ndarray, omega: np.ndarray, f_cg: np.ndarray, euler: np.ndarray | None,
+                  psi_known: bool, cols: Mapping[str, Column], where: str, eqn1: bool,
+                  say: Callable[[str], None]) -> None:
+    """On the uniform record: attitude against rates, rates, specific force; notes to ``say``.
+
+    Rates and angles are compared first (:func:`check_attitude`): it tells which of the two
+    is in degrees. ``eqn1``: the specific force was made from the body states. Each note is
+    said as soon as it is found (before a later check fails).
+    """
+    if euler is not None:
+        for msg in check_attitude(t, omega, euler, psi_known, cols, where):
+            say(msg)
+    check_rates(omega, cols, where)
+    angles = ("phi", "theta", "psi") if psi_known else ("phi", "theta")
+    for msg in check_specific_force(f_cg, euler, cols, where, eqn1=eqn1, angles=angles, t=t):
+        say(msg)
+
+
+def check_file_omega_dot(si: Mapping[str, np.ndarray], omega: np.ndarray, dt: float,
+                         cols: Mapping[str, Column], where: str) -> None:
+    """The file's own ``pdot, qdot, rdot`` (if any) against the derivative of the rates
+    (:func:`check_omega_dot`, :func:`cuetune.io.derive.differentiate`)."""
+    from .derive import differentiate
+
+    file_od = {c: si[c] for c in ("pdot", "qdot", "rdot") if c in si}
+    if file_od:
+        check_omega_dot(file_od, differentiate(omega, dt), cols, where)
