@@ -207,6 +207,13 @@ def test_map_columns_user_wins_over_the_reader() -> None:
     assert cmap.data["t"] == "TimeUS" and cmap.reader_units["TimeUS"] == "us"
 
 
+def test_user_mapping_takes_a_column_from_the_reader() -> None:
+    """The user names GyrX q: the reader's p=GyrX is dropped (p then missing), not doubled."""
+    log = LogData(pd.DataFrame(), columns={"p": "GyrX", "q": "GyrY"})
+    cmap = map_columns(["t", "GyrX", "GyrY"], log, {"q": "GyrX"}, "f", print)
+    assert cmap.data == {"t": "t", "q": "GyrX", "GyrY": "GyrY"}
+
+
 def test_map_columns_refuses_ambiguity() -> None:
     with pytest.raises(RecordError, match=r"column mapping t='T': the file has no column 'T' "
                                           r"\(columns: t, p\)"):
@@ -332,6 +339,8 @@ def test_regrid_rebuilds_a_jittered_uniform_grid() -> None:
     t2, si, _ = regrid(t, {"t": t, "p": t}, {}, None, "f", said.append, meta)
     np.testing.assert_array_equal(t2, t[0] + np.arange(101) * ((t[-1] - t[0]) / 100))
     assert said == [] and meta == {} and si["p"] is not None
+    one_pct = np.arange(101) * 0.01 + np.r_[0.0, np.tile([1e-4, -1e-4], 49), 0.0, 0.0]
+    assert not is_uniform(one_pct)[0]  # 1 % off the mean step: irregular, resampled
     t3, _, _ = regrid(t, {"t": t, "p": t}, {}, 100.0, "f", said.append, meta)
     assert t3.size == 101 and said == []  # asked for the file's own rate: not resampled
 
@@ -496,10 +505,11 @@ def test_specific_force_with_attitude_fz_in_g_and_fz_flipped() -> None:
 
 
 def test_specific_force_angles_in_degrees() -> None:
-    """Pitched 0.5 rad with the angles read as degrees (28.6 "rad"): f_down misses -g."""
+    """Pitched 0.5 rad, sinking at 0.05 g, with the angles read as degrees (28.6 "rad"):
+    f_down misses -g as read, and is -0.95 g with the angles in degrees."""
     t, _, _ = _level()
     th = 0.5
-    f = np.tile([G0 * math.sin(th), 0.0, -G0 * math.cos(th)], (t.size, 1))
+    f = 0.95 * np.tile([G0 * math.sin(th), 0.0, -G0 * math.cos(th)], (t.size, 1))
     euler = np.column_stack([0 * t, 0 * t + th / DEG, 0 * t])
     with pytest.raises(RecordError, match=r"the angles look like degrees; give --unit "
                                           r"phi=deg --unit theta=deg"):
