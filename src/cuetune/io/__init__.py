@@ -3,10 +3,10 @@
 ============  ===========================================  ==================================
 format        files                                         module
 ============  ===========================================  ==================================
-csv           ``.csv``/``.txt`` tables, units in brackets    :mod:`cuetune.records`
+csv           ``.csv``/``.txt`` tables, units in brackets    :mod:`cuetune.io.tables`
               or parentheses (``p[deg/s]``, ``P (deg/s)``)
-parquet       ``.parquet``/``.pq``                           :mod:`cuetune.records`
-mat           MATLAB ``.mat`` v4-v7                          :mod:`cuetune.records`
+parquet       ``.parquet``/``.pq``                           :mod:`cuetune.io.tables`
+mat           MATLAB ``.mat`` v4-v7                          :mod:`cuetune.io.tables`
 jsbsim        JSBSim's ``<output type="CSV">`` (or           :mod:`cuetune.io.jsbsim`
               ``TABULAR``) files
 ulog          PX4 ``.ulg``                                   :mod:`cuetune.io.ulog`
@@ -18,6 +18,13 @@ Each reader module has ``read_<format>(path, source=None) -> LogData`` (:class:`
 a ``parse_<format>`` beneath it working on text or parsed messages; the canonical loader
 :func:`cuetune.records.load_record` sits on top of all of them. Adding a format is adding a
 module and a line in :data:`READERS` and :func:`detect_format`.
+
+The rest of loading is done the same for every format, in stages, each a module here:
+:mod:`~cuetune.io.read` (find the reader, read), :mod:`~cuetune.io.columns` (map columns,
+their units), :mod:`~cuetune.io.trim`, :mod:`~cuetune.io.convert` (to SI, with
+:mod:`~cuetune.io.units`), :mod:`~cuetune.io.timebase` (check time, resample),
+:mod:`~cuetune.io.derive` (Eqn 1, attitude, ω̇) and :mod:`~cuetune.io.checks`
+(plausibility); :func:`cuetune.records.load_record` composes them.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from pathlib import Path
 from ..errors import RecordError
 from .base import LogData
 
-#: formats read by :func:`cuetune.records.load_record` itself (plain tables)
+#: formats read by :mod:`cuetune.io.tables` (plain tables, no reader of their own)
 TABLE_FORMATS = ("csv", "parquet", "mat")
 #: format name -> (module, reader function) of the log readers
 READERS = {
