@@ -1,0 +1,248 @@
+"""Coordinated adaptive washout (Parrish, Dieudonne, Bowles and Martin 1975; Nahon and Reid
+1990): a classical washout whose high-pass gains adapt on line by steepest descent.
+
+The structure is the CWA of a base MTS (the kernel's channels: input limiters, translational
+high-pass on the inertial acceleration demand, rotational high-pass on the Euler-rate demand,
+tilt coordination with its rate limit), with one multiplier ``δ_i(t)`` on the input of each of
+the six high-pass channels. Each multiplier descends the gradient of its instantaneous cost
+
+* translational ``J = ½ (u - a)² + ½ w_p x² + ½ w_v ẋ² + ½ w_δ (δ - 1)²``: ``u`` the channel's
+  inertial acceleration demand (``L_IS f + g_I``, so ``u - a`` is the specific-force error at
+  the rotation centre in inertial axes), ``a, ẋ, x`` the platform's;
+* rotational ``J = ½ (u - β̇)² + ½ w_p β_hp² + ½ w_δ (δ - 1)²``: ``u`` the Euler-rate demand,
+  ``β̇`` the cab's Euler rate (high-pass and tilt), ``β_hp`` the high-passed angle;
+
+``δ̇ = -G ∂J/∂δ``, the partial derivatives of the platform's signals by ``δ`` from a second copy
+of each high-pass filter driven by the unscaled demand (the sensitivity filter, exact for a
+frozen ``δ``). ``δ`` is integrated by explicit Euler at the record's step and kept in
+``[0, δ_max]``. With every adaptation rate ``G = 0``, ``δ ≡ 1`` and the loop is the kernel's CWA
+of the base MTS (tests/test_mda_adaptive.py: equal to 1e-12). docs/mda.md says what differs from
+Parrish's paper (its tilt gain is not adapted here).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .. import kernel as K
+from ..errors import TuningError
+from ..ocp.chain import Trajectory
+from ..tuning import MotionTuningSet, load_mts
+from .base import MotionDrive, ParamSpec
+
+_JIT = dict(cache=True, fastmath={"nsz", "arcp", "contract", "afn"}, error_model="numpy",
+            boundscheck=False)
+_ld, _put = K._ld, K._put
+#: output columns of the loop: pose (6), rate (6), accel (6), tilt pitch, roll and their
+#: rates (4), the six gain multipliers
+N_AOUT = 28
+
+
+@nb.njit(**_JIT)
+def _adaptive_loop(params: np.ndarray, inp: np.ndarray, dt: float, g: float,
+                   rate: np.ndarray, wp: np.ndarray, wv: np.ndarray, wd: float,
+                   dmax: float) -> np.ndarray:
+    """The adaptive CWA over a record: ``(N, N_AOUT)`` (see :data:`N_AOUT`).
+
+    ``rate`` (6) the adaptation rates G, ``wp`` (6) the excursion weights, ``wv`` (3) the
+    translational velocity weights, ``wd`` the weight of the gain's departure from 1. Lane 0 of
+    a kernel workspace carries the CWA, lane 1 the sensitivity filters (same coefficients).
+    The CWA part is the kernel's ``_lane`` with the multipliers on the high-pass inputs.
+    """
+    n_samp = inp.shape[0]
+    ws = np.zeros(K.N_WS * K.LANES)
+    has_tanh = K._load_block(ws, params.reshape(1, -1), 0, dt)
+    out = np.empty((n_samp, N_AOUT))
+    d = np.ones(6)
+    dd = np.zeros(6)  # dδ/dt over the current step
+    l = 0
+    cl, ck = K.W_CF + K.C_LIM_LEVEL, K.W_CF + K.C_LIM_KIND
+    for n in range(n_samp):
+        init = n == 0
+        if has_tanh:
+            K._tanh_prepass(ws, inp, n, g)
+        fxi, fyi, fzi = inp[n, 0], inp[n, 1], inp[n, 2]
+        pin, qin, rin = inp[n, 3], inp[n, 4], inp[n, 5]
+        pdin, qdin, rdin = inp[n, 6], inp[n, 7], inp[n, 8]
+        fx, sx = K._limit(fxi, _ld(ws, cl, l), _ld(ws, ck, l), _ld(ws, K.W_TANH, l))
+        fy, sy = K._limit(fyi, _ld(ws, cl + 1, l), _ld(ws, ck + 1, l), _ld(ws, K.W_TANH + 1, l))
+        fz, sz = K._limit(fzi + g, _ld(ws, cl + 2, l), _ld(ws, ck + 2, l),
+                          _ld(ws, K.W_TANH + 2, l))
+        fz -= g
+        p, sp_ = K._limit(pin, _ld(ws, cl + 3, l), _ld(ws, ck + 3, l), _ld(ws, K.W_TANH + 3, l))
+        q, sq_ = K._limit(qin, _ld(ws, cl + 4, l), _ld(ws, ck + 4, l), _ld(ws, K.W_TANH + 4, l))
+        r, sr_ = K._limit(rin, _ld(ws, cl + 5, l), _ld(ws, ck + 5, l), _ld(ws, K.W_TANH + 5, l))
+        pd = pdin * sp_
+        qd = qdin * sq_
+        rd = rdin * sr_
+        # ----- tilt coordination (the kernel's, not adapted)
+        yx, yxd, yxdd = K._tilt_lp(ws, l, 0, fx, init)
+        yy, yyd, yydd = K._tilt_lp(ws, l, 1, fy, init)
+        rlim, alim = _ld(ws, K.W_CF + K.C_TILT_RATE, l), _ld(ws, K.W_CF + K.C_TILT_ACCEL, l)
+        tt, ttd, ttdd = K._tilt_target(yx, yxd, yxdd, g)
+        rl_t, rl_td, rl_tdd = K._rate_limit(tt, ttd, ttdd, _ld(ws, K.W_ST + K.S_TILT_ANG, l),
+                                            _ld(ws, K.W_ST + K.S_TILT_RATE, l), rlim, alim, dt)
+        th_t = tt if init else rl_t
+        th_td = 0.0 if init else rl_td
+        th_tdd = 0.0 if init else rl_tdd
+        sth_t, ct = K.sincos(th_t)
+        tnt = sth_t / ct
+        gc = g * ct
+        w_ = yy / gc
+        wd_ = (yyd + yy * tnt * th_td) / gc
+        wdd = (yydd + 2.0 * yyd * tnt * th_td + yy * (1.0 + 2.0 * tnt * tnt) * th_td * th_td
+               + yy * tnt * th_tdd) / gc
+        pt, ptd, ptdd = K._tilt_target(w_ * g, wd_ * g, wdd * g, g)
+        rl_p, rl_pd, rl_pdd = K._rate_limit(-pt, -ptd, -ptdd,
+                                            _ld(ws, K.W_ST + K.S_TILT_ANG + 1, l),
+                                            _ld(ws, K.W_ST + K.S_TILT_RATE + 1, l), rlim, alim,
+                                            dt)
+        ph_t = -pt if init else rl_p
+        ph_td = 0.0 if init else rl_pd
+        ph_tdd = 0.0 if init else rl_pdd
+        _put(ws, K.W_ST + K.S_TILT_ANG, l, th_t)
+        _put(ws, K.W_ST + K.S_TILT_ANG + 1, l, ph_t)
+        _put(ws, K.W_ST + K.S_TILT_RATE, l, th_td)
+        _put(ws, K.W_ST + K.S_TILT_RATE + 1, l, ph_td)
+        # ----- rotational demand (Euler rates at the previous attitude)
+        sf_i, cf_i = K.sincos(ph_t)
+        phd0, thd0 = _ld(ws, K.W_ST + K.S_BETA_D, l), _ld(ws, K.W_ST + K.S_BETA_D + 1, l)
+        sf, cfi = _ld(ws, K.W_ST + K.S_TRIG, l), _ld(ws, K.W_ST + K.S_TRIG + 1, l)
+        st_, ct_ = _ld(ws, K.W_ST + K.S_TRIG + 2, l), _ld(ws, K.W_ST + K.S_TRIG + 3, l)
+        phd0 = 0.0 if init else phd0
+        thd0 = 0.0 if init else thd0
+        sf = sf_i if init else sf
+        cfi = cf_i if init else cfi
+        st_ = sth_t if init else st_
+        ct_ = ct if init else ct_
+        tn = st_ / ct_
+        a = q * sf + r * cfi
+        b = q * cfi - r * sf
+        ad = qd * sf + rd * cfi + b * phd0
+        bd = qd * cfi - rd * sf - a * phd0
+        u0, u1, u2 = p + a * tn, b, a / ct_
+        ud0 = pd + ad * tn + a * thd0 / (ct_ * ct_)
+        ud1 = bd
+        ud2 = ad / ct_ + a * tn * thd0 / ct_
+        # adapted channels (lane 0: input δ u, its derivative δ u' + δ' u); sensitivities
+        # (lane 1: the unscaled demand)
+        a_r, ad_r, add_r = K._hp_rot(ws, 0, 0, d[3] * u0, d[3] * ud0 + dd[3] * u0, init)
+        a_p, ad_p, add_p = K._hp_rot(ws, 0, 1, d[4] * u1, d[4] * ud1 + dd[4] * u1, init)
+        a_y, ad_y, add_y = K._hp_rot(ws, 0, 2, d[5] * u2, d[5] * ud2 + dd[5] * u2, init)
+        s_r, sd_r, _ = K._hp_rot(ws, 1, 0, u0, ud0, init)
+        s_p, sd_p, _ = K._hp_rot(ws, 1, 1, u1, ud1, init)
+        s_y, sd_y, _ = K._hp_rot(ws, 1, 2, u2, ud2, init)
+        phi, the, psi = a_r + ph_t, a_p + th_t, a_y
+        phid, thed, psid = ad_r + ph_td, ad_p + th_td, ad_y
+        phidd, thedd, psidd = add_r + ph_tdd, add_p + th_tdd, add_y
+        _put(ws, K.W_ST + K.S_BETA_D, l, phid)
+        _put(ws, K.W_ST + K.S_BETA_D + 1, l, thed)
+        _put(ws, K.W_ST + K.S_BETA_D + 2, l, psid)
+        sf, cfi = K.sincos(phi)
+        sth, cth = K.sincos(the)
+        sps, cps = K.sincos(psi)
+        _put(ws, K.W_ST + K.S_TRIG, l, sf)
+        _put(ws, K.W_ST + K.S_TRIG + 1, l, cfi)
+        _put(ws, K.W_ST + K.S_TRIG + 2, l, sth)
+        _put(ws, K.W_ST + K.S_TRIG + 3, l, cth)
+        l00 = cth * cps
+        l01 = sf * sth * cps - cfi * sps
+        l02 = cfi * sth * cps + sf * sps
+        l10 = cth * sps
+        l11 = sf * sth * sps + cfi * cps
+        l12 = cfi * sth * sps - sf * cps
+        l20 = -sth
+        l21 = sf * cth
+        l22 = cfi * cth
+        ux = l00 * fx + l01 * fy + l02 * fz
+        uy = l10 * fx + l11 * fy + l12 * fz
+        uz = l20 * fx + l21 * fy + l22 * fz + g
+        px, vx, ax = K._hp_trans(ws, 0, 0, d[0] * ux, init)
+        py, vy, ay = K._hp_trans(ws, 0, 1, d[1] * uy, init)
+        pz, vz, az = K._hp_trans(ws, 0, 2, d[2] * uz, init)
+        spx, svx, sax = K._hp_trans(ws, 1, 0, ux, init)
+        spy, svy, say = K._hp_trans(ws, 1, 1, uy, init)
+        spz, svz, saz = K._hp_trans(ws, 1, 2, uz, init)
+        o = out[n]
+        o[0], o[1], o[2], o[3], o[4], o[5] = px, py, pz, phi, the, psi
+        o[6], o[7], o[8], o[9], o[10], o[11] = vx, vy, vz, phid, thed, psid
+        o[12], o[13], o[14], o[15], o[16], o[17] = ax, ay, az, phidd, thedd, psidd
+        o[18], o[19], o[20], o[21] = th_t, ph_t, th_td, ph_td
+        for j in range(6):
+            o[22 + j] = d[j]
+        # ----- steepest descent on each channel's instantaneous cost
+        gr = np.empty(6)
+        gr[0] = -(ux - ax) * sax + wp[0] * px * spx + wv[0] * vx * svx
+        gr[1] = -(uy - ay) * say + wp[1] * py * spy + wv[1] * vy * svy
+        gr[2] = -(uz - az) * saz + wp[2] * pz * spz + wv[2] * vz * svz
+        gr[3] = -(u0 - phid) * sd_r + wp[3] * a_r * s_r
+        gr[4] = -(u1 - thed) * sd_p + wp[4] * a_p * s_p
+        gr[5] = -(u2 - psid) * sd_y + wp[5] * a_y * s_y
+        for j in range(6):
+            nd = d[j] - dt * rate[j] * (gr[j] + wd * (d[j] - 1.0))
+            nd = min(max(nd, 0.0), dmax)
+            nd = nd if math.isfinite(nd) else d[j]
+            dd[j] = (nd - d[j]) / dt
+            d[j] = nd
+    return out
+
+
+_CH = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+_SPECS = (
+    [ParamSpec(f"rate_{c}", 0.0, 0.0, 2.0, "1/(s (m/s^2)^2)", f"{c} adaptation rate G",
+               valid_lo=0.0, valid_hi=1e4) for c in _CH[:3]]
+    + [ParamSpec(f"rate_{c}", 0.0, 0.0, 200.0, "1/(s (rad/s)^2)", f"{c} adaptation rate G",
+                 valid_lo=0.0, valid_hi=1e6) for c in _CH[3:]]
+    + [ParamSpec(f"wp_{c}", 10.0, 0.0, 1000.0, "(m/s^2)^2/m^2", f"{c} displacement weight",
+                 valid_lo=0.0, valid_hi=1e6) for c in _CH[:3]]
+    + [ParamSpec(f"wp_{c}", 0.1, 0.0, 10.0, "(rad/s)^2/rad^2", f"{c} angle weight",
+                 valid_lo=0.0, valid_hi=1e6) for c in _CH[3:]]
+    + [ParamSpec(f"wv_{c}", 1.0, 0.0, 100.0, "(m/s^2)^2/(m/s)^2", f"{c} velocity weight",
+                 valid_lo=0.0, valid_hi=1e6) for c in _CH[:3]]
+    + [ParamSpec("w_delta", 0.1, 0.0, 10.0, "(m/s^2)^2 or (rad/s)^2",
+                 "weight of a gain's departure from the base MTS's", valid_lo=0.0,
+                 valid_hi=1e6)]
+)
+
+
+class AdaptiveWashout(MotionDrive):
+    """Coordinated adaptive washout on a base MTS (see the module docstring)."""
+
+    FAMILY = "adaptive"
+    SPECS = tuple(_SPECS)
+    SETTINGS = {"mts": "heliflight-r-baseline", "delta_max": 2.0}
+
+    def _check(self) -> None:
+        if not 0.0 < self.settings["delta_max"] <= 10.0:
+            raise TuningError(f"{self._where}: settings.delta_max = "
+                              f"{self.settings['delta_max']}: give a number in (0, 10]")
+        self.base_mts  # noqa: B018 (loads it: a bad name fails when the file is read)
+
+    @property
+    def base_mts(self) -> MotionTuningSet:
+        """The CWA whose high-pass gains adapt (``settings.mts``: preset or TOML path)."""
+        try:
+            return load_mts(self.settings["mts"])
+        except TuningError as exc:
+            raise TuningError(f"{self._where}: settings.mts: {exc}") from None
+
+    def run(self, prep: K.Prepared) -> np.ndarray:
+        """The loop's outputs ``(N, N_AOUT)``: pose, rate, accel, tilt, gain multipliers."""
+        v = self._values
+        rate = np.array([v[f"rate_{c}"] for c in _CH])
+        wp = np.array([v[f"wp_{c}"] for c in _CH])
+        wv = np.array([v[f"wv_{c}"] for c in _CH[:3]])
+        return _adaptive_loop(self.base_mts.to_params(), np.ascontiguousarray(prep.inputs),
+                              prep.dt, prep.g, rate, wp, wv, float(v["w_delta"]),
+                              float(self.settings["delta_max"]))
+
+    def trajectory(self, prep: K.Prepared) -> Trajectory:
+        o = self.run(prep)
+        return Trajectory(pose=o[:, 0:6].copy(), rate=o[:, 6:12].copy(),
+                          accel=o[:, 12:18].copy())
+
+
+DRIVE = AdaptiveWashout
