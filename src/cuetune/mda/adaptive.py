@@ -14,8 +14,12 @@ the six high-pass channels. Each multiplier descends the gradient of its instant
 
 ``δ̇ = -G ∂J/∂δ``, the partial derivatives of the platform's signals by ``δ`` from a second copy
 of each high-pass filter driven by the unscaled demand (the sensitivity filter, exact for a
-frozen ``δ``). ``δ`` is integrated by explicit Euler at the record's step and kept in
-``[0, δ_max]``. With every adaptation rate ``G = 0``, ``δ ≡ 1`` and the loop is the kernel's CWA
+frozen ``δ``). ``δ`` is integrated at the record's step by the linearly implicit Euler step
+``δ⁺ = δ - h G ∂J/∂δ / (1 + h G ∂²J/∂δ²)`` (no overshoot of the frozen quadratic cost at any
+rate) and kept in ``[0, δ_max]``. At high rates the gains can still cycle between the bounds:
+the filters' memory lags the gain, the known weakness of a gradient (MIT-rule) adaptation;
+the bounds contain it and the tuning keeps the rates where it does not pay. With every
+adaptation rate ``G = 0``, ``δ ≡ 1`` and the loop is the kernel's CWA
 of the base MTS (tests/test_mda_adaptive.py: equal to 1e-12). docs/mda.md says what differs from
 Parrish's paper (its tilt gain is not adapted here).
 """
@@ -181,8 +185,17 @@ def _adaptive_loop(params: np.ndarray, inp: np.ndarray, dt: float, g: float,
         gr[3] = -(u0 - phid) * sd_r + wp[3] * a_r * s_r
         gr[4] = -(u1 - thed) * sd_p + wp[4] * a_p * s_p
         gr[5] = -(u2 - psid) * sd_y + wp[5] * a_y * s_y
+        hs = np.empty(6)  # curvature of each cost in δ (frozen sensitivities)
+        hs[0] = sax * sax + wp[0] * spx * spx + wv[0] * svx * svx
+        hs[1] = say * say + wp[1] * spy * spy + wv[1] * svy * svy
+        hs[2] = saz * saz + wp[2] * spz * spz + wv[2] * svz * svz
+        hs[3] = sd_r * sd_r + wp[3] * s_r * s_r
+        hs[4] = sd_p * sd_p + wp[4] * s_p * s_p
+        hs[5] = sd_y * sd_y + wp[5] * s_y * s_y
         for j in range(6):
-            nd = d[j] - dt * rate[j] * (gr[j] + wd * (d[j] - 1.0))
+            # linearly implicit Euler step of the gradient flow: stable at any rate
+            gdt = dt * rate[j]
+            nd = d[j] - gdt * (gr[j] + wd * (d[j] - 1.0)) / (1.0 + gdt * (hs[j] + wd))
             nd = min(max(nd, 0.0), dmax)
             nd = nd if math.isfinite(nd) else d[j]
             dd[j] = (nd - d[j]) / dt
@@ -216,9 +229,10 @@ class AdaptiveWashout(MotionDrive):
     SETTINGS = {"mts": "heliflight-r-baseline", "delta_max": 2.0}
 
     def _check(self) -> None:
-        if not 0.0 < self.settings["delta_max"] <= 10.0:
+        if not 1.0 <= self.settings["delta_max"] <= 10.0:
             raise TuningError(f"{self._where}: settings.delta_max = "
-                              f"{self.settings['delta_max']}: give a number in (0, 10]")
+                              f"{self.settings['delta_max']}: give a number in [1, 10] (the "
+                              "gains start at the base MTS's, multiplier 1)")
         self.base_mts  # noqa: B018 (loads it: a bad name fails when the file is read)
 
     @property

@@ -26,7 +26,12 @@ def tf_state_space(tf: TransferFunction) -> tuple[np.ndarray, ...]:
 
     A pure gain gives ``A`` of shape ``(0, 0)``.
     """
-    a, b, c, d = tf2ss(np.asarray(tf.num, dtype=float), np.asarray(tf.den, dtype=float))
+    num = np.trim_zeros(np.asarray(tf.num, dtype=float), "f")
+    den = np.trim_zeros(np.asarray(tf.den, dtype=float), "f")
+    if den.size == 1:  # a pure gain (tf2ss would add a spurious state at s = 0)
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[num[-1] /
+                                                                                den[0]]])
+    a, b, c, d = tf2ss(num, den)
     return (np.atleast_2d(a).astype(float).reshape(a.shape[0], a.shape[0]),
             np.asarray(b, dtype=float).reshape(a.shape[0], 1),
             np.asarray(c, dtype=float).reshape(1, a.shape[0]),
