@@ -18,7 +18,7 @@ LAYERS = [
      "phases", "recordsets"},
     {"assess"},
     {"optimise", "criteria", "trial", "study", "scenarios", "validation"},
-    {"ocp", "drive", "tuner", "campaign"},
+    {"ocp", "drive", "tuner", "campaign", "mda"},
     {"report"},
     {"demo", "phase1"},
     {"cli"},

@@ -422,6 +422,12 @@ def load_mts(source: str | Path | MotionTuningSet) -> MotionTuningSet:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise TuningError(f"{where}: not valid TOML ({exc})") from None
+    family = data.pop("family", "cwa")
+    if family != "cwa":
+        raise TuningError(
+            f"{where}: family = {family!r}: this is not a classical washout MTS, and this "
+            "command takes only those (family absent or \"cwa\"); `cuetune assess --mts` and "
+            "`cuetune optimise --family` take every family (docs/mda.md)")
     data.setdefault("name", path.stem if path.suffix else str(source))
     return _validate(data, where)
 

@@ -94,7 +94,9 @@ def print_assessment(result: Any, out: Console | None = None) -> None:
 @record_options
 def assess(
     record: Annotated[Path, typer.Argument(help="Flight record: .csv, .parquet or .mat")],
-    mts: Annotated[str, typer.Option(help="MTS preset name or TOML file")] =
+    mts: Annotated[str, typer.Option(
+        help="MTS preset name or TOML file; or a motion drive of any family (a file with "
+        "family = \"optimal\" | \"adaptive\" | \"mpc\", or a family preset: docs/mda.md)")] =
         "heliflight-r-baseline",
     platform: Annotated[str, typer.Option(help="Platform preset name or TOML file")] =
         "heliflight-r",
@@ -108,16 +110,15 @@ def assess(
     ropts: RecordOptions,
 ) -> None:
     """Assess an MTS on a flight record: per-axis perceived error, VMPE, platform use."""
-    from ..assess import assess as run_assess
+    from ..mda import assess_drive, load_drive
     from ..platform import load_platform
-    from ..tuning import load_mts
 
     _check_out(json_out, (".json",), "--json")
     _check_out(signals, (".parquet", ".pq", ".csv"), "--signals")
-    the_mts = load_mts(mts)
+    the_mts = load_drive(mts)  # a CWA runs through cuetune.assess.assess, as before
     plat = load_platform(platform)
     rec = _load_records([record], ropts, say_offset=False)[0]
-    result = run_assess(rec, the_mts, plat, axes=_axes(axes), signals=signals is not None)
+    result = assess_drive(rec, the_mts, plat, axes=_axes(axes), signals=signals is not None)
     print_assessment(result)
     if json_out:
         result.save_json(json_out)

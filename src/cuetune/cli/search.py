@@ -26,6 +26,7 @@ from ._common import (
     console,
     err_console,
 )
+from ._mda import FAMILY_DEFAULT_BUDGET
 from ._robust import (
     ladder_payload,
     optimise_payload,
@@ -105,6 +106,11 @@ def optimise(
     limit_quantile: Annotated[float | None, typer.Option(help=_QUANTILE_HELP)] = None,
     bounds: Annotated[Path | None, typer.Option(help=_BOUNDS_HELP)] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help=_JSON_HELP)] = None,
+    family: Annotated[str, typer.Option(
+        help="cwa (the MTS), or a motion drive family: optimal, adaptive, mpc (CMA-ES over the "
+        "family's parameters from --mts or its heliflight-r-<family> preset; the default "
+        "budget is then 300; docs/mda.md)")]
+        = "cwa",
     *,
     ropts: RecordOptions,
 ) -> None:
@@ -120,6 +126,18 @@ def optimise(
     _check_out(out, (".toml",), "--out")
     _check_out(history, (".csv",), "--history")
     _check_out(json_out, (".json",), "--json")
+    if family != "cwa":
+        from ._mda import optimise_family, refuse_cwa_only
+
+        refuse_cwa_only(family, free=free, bounds=bounds, validate=validate,
+                        limit_quantile=limit_quantile, method=method != "de",
+                        objective=objective != "vmpe")
+        recs, _ = training_and_validation(records, train, None, ropts)
+        # one family evaluation runs whole records: the CWA's default budget would take hours
+        fam_budget = FAMILY_DEFAULT_BUDGET if budget == 20000 else budget
+        optimise_family(recs, family, mts, platform, fam_budget, seed, _axes(axes),
+                        robust, margin, out, history, name, json_out)
+        return
     bnds = load_bounds(bounds) if bounds else None
     recs, vals = training_and_validation(records, train, validate, ropts)
     if objective == "vmpe":

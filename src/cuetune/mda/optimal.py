@@ -179,20 +179,20 @@ def _w0(name: str, default: float, lo: float, hi: float, unit: str, what: str) -
 _SPECS: list[ParamSpec] = []
 for _c, _dof, _ang in (("x", "surge", "pitch"), ("y", "sway", "roll")):
     _SPECS += [
-        _w(f"w_rot_{_c}", 30.0, 0.1, 1e4, "(m/s^2)^2/(rad/s)^2",
+        _w(f"w_rot_{_c}", 30.0, 0.1, 1e5, "(m/s^2)^2/(rad/s)^2",
            f"{_ang} canal error weight relative to the {_dof} otolith error (weight 1)"),
-        _w(f"q_pos_{_c}", 10.0, 0.01, 1e4, "(m/s^2)^2/m^2", f"{_dof} displacement weight"),
+        _w(f"q_pos_{_c}", 10.0, 1e-3, 1e4, "(m/s^2)^2/m^2", f"{_dof} displacement weight"),
         _w0(f"q_vel_{_c}", 1.0, 0.0, 1e3, "(m/s^2)^2/(m/s)^2", f"{_dof} velocity weight"),
         _w(f"q_ang_{_c}", 1.0, 1e-3, 1e4, "(m/s^2)^2/rad^2", f"{_ang} angle weight"),
         _w0(f"q_rate_{_c}", 1.0, 0.0, 1e4, "(m/s^2)^2/(rad/s)^2", f"{_ang} rate weight"),
-        _w(f"r_acc_{_c}", 1.0, 1e-3, 1e3, "(m/s^2)^2/(m/s^2)^2", f"{_dof} acceleration weight"),
-        _w(f"r_angacc_{_c}", 0.1, 1e-4, 1e3, "(m/s^2)^2/(rad/s^2)^2",
+        _w(f"r_acc_{_c}", 1.0, 1e-4, 1e3, "(m/s^2)^2/(m/s^2)^2", f"{_dof} acceleration weight"),
+        _w(f"r_angacc_{_c}", 0.1, 1e-5, 1e3, "(m/s^2)^2/(rad/s^2)^2",
            f"{_ang} angular acceleration weight"),
     ]
 _SPECS += [
-    _w("q_pos_z", 10.0, 0.01, 1e4, "(m/s^2)^2/m^2", "heave displacement weight"),
+    _w("q_pos_z", 10.0, 1e-3, 1e4, "(m/s^2)^2/m^2", "heave displacement weight"),
     _w0("q_vel_z", 1.0, 0.0, 1e3, "(m/s^2)^2/(m/s)^2", "heave velocity weight"),
-    _w("r_acc_z", 1.0, 1e-3, 1e3, "-", "heave acceleration weight"),
+    _w("r_acc_z", 1.0, 1e-4, 1e3, "-", "heave acceleration weight"),
     _w("q_ang_yaw", 1.0, 1e-4, 1e4, "(rad/s)^2/rad^2", "yaw angle weight (canal error 1)"),
     _w0("q_rate_yaw", 0.1, 0.0, 1e3, "-", "yaw rate weight"),
     _w("r_angacc_yaw", 0.01, 1e-5, 1e2, "(rad/s)^2/(rad/s^2)^2", "yaw angular acceleration "
