@@ -89,3 +89,20 @@ def test_bad_family_files_are_refused(tmp_path) -> None:
         load_drive(p)
     with pytest.raises(TuningError, match="unknown MTS or MDA preset"):
         load_drive("no-such-preset")
+
+
+def test_family_presets_load_and_stay_inside_the_limits(rec, prep) -> None:
+    """Every shipped family preset loads, and on a JSBSim hover keeps every limit (envelope
+    and actuator stroke) below 1."""
+    from cuetune.mda import list_drive_presets
+    from cuetune.metrics import worst_margin
+
+    names = list_drive_presets()
+    assert {"heliflight-r-optimal", "heliflight-r-adaptive"} <= set(names)
+    for name in names:
+        d = load_drive(name)
+        assert d.name == name and d.FAMILY != "cwa"
+        s = evaluate(d, prep)
+        use = worst_margin({k: v[None] for k, v in s.items()})[0]
+        assert use < 1.0, (name, use)
+        assert np.isfinite(s["vmpe_nrmse_percent"])

@@ -68,7 +68,7 @@ class ChannelDesign:
 def design_channel(*, translation: bool, rotation: bool, tilt_sign: float, g: float,
                    w_f: float, w_w: float, q_pos: float, q_vel: float, q_ang: float,
                    q_rate: float, r_acc: float, r_angacc: float, beta: float,
-                   otolith: TransferFunction = OTOLITH,
+                   lever: float = 0.0, otolith: TransferFunction = OTOLITH,
                    canal: TransferFunction = CANAL) -> ChannelDesign:
     """Build and solve one channel's LQ problem (see docs/mda.md, "LQ-optimal washout").
 
@@ -91,6 +91,10 @@ def design_channel(*, translation: bool, rotation: bool, tilt_sign: float, g: fl
     beta : float, rad/s
         Break frequency of the first-order filter that models the aircraft's motion as
         filtered white noise (``ṅ = -β n + w``).
+    lever : float, m
+        ``l`` in ``f_sim ≈ acc + c g ang + l angacc``: the head's tangential specific force
+        from the angular acceleration (Eqn 5 linearised; ``r_z,z`` for pitch, ``-r_z,z`` for
+        roll), so that the design sees the specific force at the head.
     otolith, canal : TransferFunction
         The vestibular models (default Eqns 6, 7); any proper SISO model.
     """
@@ -125,6 +129,8 @@ def design_channel(*, translation: bool, rotation: bool, tilt_sign: float, g: fl
         if rotation:
             A[io:io + no, ir] = tilt_sign * g * Bo[:, 0]
             Ce[ef, ir] += tilt_sign * g * Do[0, 0]
+            B[io:io + no, ur] = lever * Bo[:, 0]
+            De[ef, ur] = lever * Do[0, 0]
         A[it, it + 1] = 1.0  # pos' = vel, vel' = acc
         B[it + 1, ua] = 1.0
         A[nf, nf] = -beta
@@ -208,13 +214,20 @@ class OptimalWashout(MotionDrive):
     FAMILY = "optimal"
     SPECS = tuple(_SPECS)
 
-    def designs(self, g: float = 9.80665) -> dict[str, ChannelDesign]:
-        """The four channels' LQ designs ``{"x", "y", "z", "yaw"}``."""
+    def designs(self, g: float = 9.80665, r_z: np.ndarray | None = None
+                ) -> dict[str, ChannelDesign]:
+        """The four channels' LQ designs ``{"x", "y", "z", "yaw"}``.
+
+        ``r_z`` (3,) [m]: the head from the rotation centre (cab axes; default the RC itself),
+        whose lever arm the coupled channels' otolith sees.
+        """
         v = self._values
+        rz = 0.0 if r_z is None else float(np.asarray(r_z)[2])
         out = {}
         for c, sign in (("x", 1.0), ("y", -1.0)):
             out[c] = design_channel(
                 translation=True, rotation=True, tilt_sign=sign, g=g, w_f=1.0,
+                lever=sign * rz,
                 w_w=v[f"w_rot_{c}"], q_pos=v[f"q_pos_{c}"], q_vel=v[f"q_vel_{c}"],
                 q_ang=v[f"q_ang_{c}"], q_rate=v[f"q_rate_{c}"], r_acc=v[f"r_acc_{c}"],
                 r_angacc=v[f"r_angacc_{c}"], beta=v["beta"])
@@ -235,17 +248,18 @@ class OptimalWashout(MotionDrive):
     def trajectory(self, prep: K.Prepared) -> Trajectory:
         """Run the four washout filters on the record (compiled Tustin loop)."""
         inp = prep.inputs
+        fp = prep.f_pilot  # the aircraft's specific force at the head: what the VMPE compares
         sig = {
-            "x": inp[:, [0, 4]],  # f_x, q
-            "y": inp[:, [1, 3]],  # f_y, p
-            "z": inp[:, [2]] + prep.g,  # f_z + g
+            "x": np.column_stack([fp[:, 0], inp[:, 4]]),  # f_x, q
+            "y": np.column_stack([fp[:, 1], inp[:, 3]]),  # f_y, p
+            "z": fp[:, [2]] + prep.g,  # f_z + g
             "yaw": inp[:, [5]],  # r
         }
         pose = np.zeros((prep.n, 6))
         rate = np.zeros((prep.n, 6))
         acc = np.zeros((prep.n, 6))
         where = {"x": (0, 4), "y": (1, 3), "z": (2, None), "yaw": (None, 5)}
-        for c, d in self.designs(prep.g).items():
+        for c, d in self.designs(prep.g, prep.r_z).items():
             out = simulate(d.F_A, d.F_B, d.F_C, d.F_D, sig[c], prep.dt)
             lin, rot = where[c]
             if lin is not None:

@@ -133,7 +133,7 @@ def optimise_drive(records: Sequence[FlightRecord], start: MotionDrive | str | P
                    platform: Platform | str | Path = "heliflight-r",
                    axes: str | Sequence[str] | None = None, margin: float = DEFAULT_MARGIN,
                    budget: int = 300, seed: int = 0, sigma: float = 0.2, robust: str = "mean",
-                   name: str | None = None,
+                   name: str | None = None, polish: float = 0.4,
                    progress: Callable[[int, float], None] | None = None) -> DriveResult:
     """Tune ``start``'s parameters on ``records`` by CMA-ES (see the module docstring).
 
@@ -146,6 +146,10 @@ def optimise_drive(records: Sequence[FlightRecord], start: MotionDrive | str | P
     budget : evaluations (each runs every record)
     seed : CMA-ES seed (the same seed gives the same result)
     sigma : initial step in the unit cube
+    polish : share of the budget left to a compass search from CMA-ES's best (one coordinate
+        at a time, ±step, the step halved when no move helps): the channels of a family are
+        nearly separable and their best weights often sit at a bound, which the compass
+        reaches in a few evaluations where CMA-ES in 15-21 dimensions does not
     progress : called with (evaluations, best feasible objective) after each generation
 
     Returns
@@ -167,7 +171,8 @@ def optimise_drive(records: Sequence[FlightRecord], start: MotionDrive | str | P
     es = cma.CMAEvolutionStrategy(z0.tolist(), sigma, {
         "bounds": [0.0, 1.0], "seed": seed + 1, "popsize": popsize, "verbose": -9,
         "maxfevals": max(budget - 1, popsize)})
-    while prob.evaluations < budget and not es.stop():
+    cma_budget = max(1, int(round(budget * (1.0 - polish))))
+    while prob.evaluations < cma_budget and not es.stop():
         zs = es.ask()
         res = [prob.evaluate(np.asarray(z)) for z in zs]
         es.tell(zs, [r["score"] for r in res])
@@ -177,12 +182,41 @@ def optimise_drive(records: Sequence[FlightRecord], start: MotionDrive | str | P
                 best_z, best = np.asarray(z), r
         if progress is not None:
             progress(prob.evaluations, best["objective"] if best["feasible"] else np.nan)
+    best_z, best = _compass(prob, best_z, best, budget, history, progress)
     drive = prob.drive(best_z, name=name or f"{prob.start.name}-optimised")
     if best is first:
         drive = prob.start.with_values(prob.start.vector(), name=name or prob.start.name)
     return DriveResult(drive=drive, objective=best["objective"], worst_use=best["use"],
                        feasible=bool(best["feasible"]), start_objective=first["objective"],
                        start_use=first["use"], evaluations=prob.evaluations, history=history)
+
+
+def _compass(prob: DriveProblem, z: np.ndarray, best: dict[str, float], budget: int,
+             history: list[dict[str, float]],
+             progress: Callable[[int, float], None] | None) -> tuple[np.ndarray, dict]:
+    """Compass search in the unit cube from ``z`` until the budget or a step below 1/256."""
+    z = np.clip(np.asarray(z, dtype=float), 0.0, 1.0)
+    step = 0.25
+    while prob.evaluations < budget and step >= 1.0 / 256:
+        moved = False
+        for i in range(z.size):
+            for sgn in (1.0, -1.0):
+                if prob.evaluations >= budget:
+                    break
+                zt = z.copy()
+                zt[i] = np.clip(zt[i] + sgn * step, 0.0, 1.0)
+                if zt[i] == z[i]:
+                    continue
+                r = prob.evaluate(zt)
+                history.append({**r, "evaluation": prob.evaluations})
+                if r["score"] < best["score"]:
+                    z, best, moved = zt, r, True
+                    break
+        if progress is not None:
+            progress(prob.evaluations, best["objective"] if best["feasible"] else np.nan)
+        if not moved:
+            step *= 0.5
+    return z, best
 
 
 __all__ = ["DriveProblem", "DriveResult", "make_drive_problem", "optimise_drive"]
