@@ -128,3 +128,35 @@ def test_family_file_round_trip_and_scores(tmp_path) -> None:
     (tmp_path / "neg.toml").write_text('family = "optimal"\n[parameters]\nr_acc_x = -1.0\n')
     with pytest.raises(TuningError, match="r_acc_x = -1 is outside"):
         load_drive(tmp_path / "neg.toml")
+
+
+def test_design_specific_force_model_is_the_chains_linearisation() -> None:
+    """The coupled channels' otolith input ``acc + c g ang + l angacc`` against the Jacobian of
+    the chain's exact head stimulus (Eqns 4, 5, :func:`cuetune.ocp.chain.head_stimulus`) at
+    neutral, for the Heliflight-R's head 1.8 m above the rotation centre."""
+    from cuetune.mda.linear import tf_state_space
+    from cuetune.ocp.chain import head_stimulus
+    from cuetune.perception import OTOLITH
+
+    r_z = PLATFORM.r_z_m
+    bo = tf_state_space(OTOLITH)[1][:, 0]
+    designs = OptimalWashout().designs(G0, r_z)
+    eps = 1e-6
+    for c, lin, rot in (("x", 0, 1), ("y", 1, 0)):
+        ch = designs[c]
+        no = bo.size
+        # the otolith block is the first; its input's coefficients on acc, angle, angacc
+        k_acc = ch.B[:no, 0] @ bo / (bo @ bo)
+        k_ang = ch.A[:no, no + 2 + 2] @ bo / (bo @ bo)  # after otolith, canal (2), pos, vel
+        k_angacc = ch.B[:no, 1] @ bo / (bo @ bo)
+
+        def f(acc, ang, angacc, lin=lin, rot=rot):
+            a = np.zeros(3)
+            e, ed, edd = np.zeros(3), np.zeros(3), np.zeros(3)
+            a[lin], e[rot], edd[rot] = acc, ang, angacc
+            return head_stimulus(a, e, ed, edd, r_z, G0)[lin]
+
+        f0 = f(0, 0, 0)
+        assert k_acc == pytest.approx((f(eps, 0, 0) - f0) / eps, rel=1e-6)
+        assert k_ang == pytest.approx((f(0, eps, 0) - f0) / eps, rel=1e-6)
+        assert k_angacc == pytest.approx((f(0, 0, eps) - f0) / eps, rel=1e-6)
