@@ -102,7 +102,7 @@ def _dc(ch) -> np.ndarray:
     return ch.F_C @ np.linalg.solve(-ch.F_A, ch.F_B) + ch.F_D
 
 
-def test_sustained_force_is_cued_by_tilt_less_so_when_tilt_costs_more() -> None:
+def test_sustained_force_is_cued_by_tilt() -> None:
     """A sustained forward specific force ends as nose-up tilt (``f_x = +g sin θ``), a
     sustained right one as left wing down (``f_y = -g sin φ``): the coupled channel does the
     CWA's tilt coordination (at any angle weight)."""
