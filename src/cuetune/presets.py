@@ -58,7 +58,7 @@ def read_preset_or_file(source: str | Path, folder: str, kind: str,
 
 
 #: the kinds of preset, as ``cuetune presets`` names them, and their folders under ``data/``
-PRESET_KINDS = {"mts": "mts", "platform": "platforms", "aircraft": "aircraft"}
+PRESET_KINDS = {"mts": "mts", "platform": "platforms", "aircraft": "aircraft", "mda": "mda"}
 
 
 def preset_text(name: str) -> tuple[str, str]:

@@ -134,7 +134,8 @@ def presets(
     name: Annotated[str | None, typer.Argument(
         help="Show this preset's TOML (save it with > FILE to start one's own)")] = None,
 ) -> None:
-    """List the MTS, platform and aircraft presets shipped with cuetune, or show one."""
+    """List the MTS, motion drive, platform and aircraft presets shipped with cuetune, or show
+    one."""
     from ..aircraft import list_aircraft_presets, load_aircraft
     from ..platform import list_platform_presets
     from ..presets import preset_text
@@ -152,6 +153,12 @@ def presets(
     for name in list_mts_presets():
         desc = load_mts(name).description
         t.add_row("mts", name, (desc[:90] + "...") if len(desc) > 90 else desc)
+    from ..mda import list_drive_presets, load_drive
+
+    for name in list_drive_presets():  # motion drives of the other families (docs/mda.md)
+        drv = load_drive(name)
+        desc = drv.description
+        t.add_row(f"mda ({drv.FAMILY})", name, (desc[:90] + "...") if len(desc) > 90 else desc)
     for name in list_platform_presets():
         t.add_row("platform", name, "")
     for name in list_aircraft_presets():
