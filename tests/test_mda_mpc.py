@@ -165,7 +165,8 @@ def test_settings_are_checked() -> None:
 def test_unlimited_platform_perfect_prediction_tracks_below_one_percent() -> None:
     """Issue 22: on an unlimited platform with a perfect prediction the MPC tracks the
     aircraft's perceived motion to VMPE < 1 % (judged by the forward chain, all six axes);
-    with the held prediction it is worse but still far better than on the real platform."""
+    with the held prediction (causal) it is worse, still below 1 % here; on the real platform
+    the perfect prediction is far worse."""
     plat = _unlimited_platform()
     rec = multisine_record(10.0, seed=1)
     prep = prepare_record(rec, plat)
@@ -174,6 +175,8 @@ def test_unlimited_platform_perfect_prediction_tracks_below_one_percent() -> Non
     assert j.vmpe_nrmse_percent < 1.0
     assert np.min(j.correlation) > 0.99
     assert run.failed == 0 and run.clamped == 0
+    held = judge(MpcDrive().trajectory(prep), prep, plat)  # the causal, held prediction
+    assert j.vmpe_nrmse_percent < held.vmpe_nrmse_percent < 1.0
     limited = judge(MpcDrive(settings={"prediction": "perfect"}).trajectory(
         prepare_record(rec, PLATFORM)), prepare_record(rec, PLATFORM), PLATFORM)
     assert limited.vmpe_nrmse_percent > 3 * j.vmpe_nrmse_percent
