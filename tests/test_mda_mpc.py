@@ -238,7 +238,8 @@ def test_the_clamp_keeps_a_bad_command_inside() -> None:
 
 def test_the_clamp_brakes_before_a_displacement_limit() -> None:
     """Surge 2 cm from its limit at 0.6 m/s cannot stop inside with any acceleration the
-    envelope allows but the hardest braking: the clamp brakes at once, replacing the QP's command."""
+    envelope allows but the hardest braking: the clamp brakes at once, replacing the QP's
+    command."""
     ka = PLATFORM.kernel_arrays()
     env = PLATFORM.envelope_array()
     x = np.zeros(M.NX)
@@ -260,3 +261,40 @@ def test_aircraft_prediction_is_the_filter_on_the_predicted_input(rho: float) ->
     w = w0 * rho ** np.arange(50)[:, None]
     _, y, _ = dlsim((perc.A, perc.B, perc.C, perc.D, 0.01), w, x0=z0)
     np.testing.assert_allclose(psi_z @ z0 + psi_w @ w0, y.reshape(-1), atol=1e-12)
+
+
+# ------------------------------------------------------------------------------ the drive
+def test_drive_engine_runs_the_mpc_as_offline_and_the_drive_keeps_it_inside() -> None:
+    """``MdaEngine`` stepping the MPC with a record's samples gives the offline run's
+    trajectory (the same QPs: to rounding), its legs are the platform's inverse kinematics,
+    and the drive loop (safety stage included) never hits an emergency on saturating input."""
+    from cuetune.drive.engine import pose_of
+    from cuetune.drive.loop import Drive
+    from cuetune.drive.mda_engine import MdaEngine
+    from cuetune.drive.safety import Sample
+    from cuetune.drive.sinks import NullSink
+
+    r_p = np.array([1.295, 0.0, -0.279])
+    rec = fuzz_record(7, duration_s=4.0)
+    rec = FlightRecord(t=rec.t, f_cg=rec.f_cg, omega=rec.omega, omega_dot=rec.omega_dot,
+                       meta={"pilot_offset_m": list(r_p)})
+    prep = prepare_record(rec, PLATFORM)
+    traj = MpcDrive().trajectory(prep)
+    eng = MdaEngine(MpcDrive(), PLATFORM, r_p, 100.0)
+    out = np.array([eng.step(rec.f_cg[k], rec.omega[k], rec.omega_dot[k])
+                    for k in range(prep.n)])
+    np.testing.assert_allclose(out[:, K.O_POS:K.O_POS + 3], traj.pose[:, :3], atol=1e-9)
+    np.testing.assert_allclose(out[:, K.O_BETA:K.O_BETA + 3], traj.pose[:, 3:], atol=1e-9)
+    np.testing.assert_allclose(out[:, K.O_LEG:K.O_LEG + 6],
+                               PLATFORM.leg_lengths(traj.pose[:, :3], traj.pose[:, 3:]),
+                               atol=1e-9)
+    drive = Drive(None, MdaEngine(MpcDrive(), PLATFORM, r_p, 100.0), NullSink(),
+                  realtime=False)
+    env = PLATFORM.envelope_array()
+    for k in range(prep.n):
+        o = drive.tick(k * 0.01, [Sample(rec.t[k], tuple(rec.f_cg[k]), tuple(rec.omega[k]),
+                                         tuple(rec.omega_dot[k]))])
+        assert np.all(o.pose >= env[:, 0, 0]) and np.all(o.pose <= env[:, 0, 1])
+        assert np.max(np.abs(PLATFORM.stroke_use(o.pose[:3], o.pose[3:]))) <= 1.0
+    assert drive.stats.emergencies == 0 and not drive.errors
+    assert np.any(pose_of(out[-1]) != 0.0)
