@@ -196,7 +196,7 @@ def test_trajectory_is_consistent() -> None:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_fuzzed_saturating_input_stays_inside_and_the_qp_alone_does(seed: int) -> None:
     """Issue 22: under fuzzed, saturating input no command leaves the envelope or the stroke
-    (true inverse kinematics). The QP alone (clamp off) does too, within 1 % of its 2 % margin
+    (true inverse kinematics). The QP alone (clamp off) does too, within 1 % of its margin
     (the soft rows' slack and the stroke's linearisation); the
     clamp acts on at most 2 % of the samples (it acts on none of these)."""
     prep = prepare_record(fuzz_record(seed), PLATFORM)
@@ -208,7 +208,8 @@ def test_fuzzed_saturating_input_stays_inside_and_the_qp_alone_does(seed: int) -
         assert run.clamped <= 0.02 * prep.n
         assert run.failed == 0
         if not clamp:
-            assert j.worst_use <= 0.99  # its 2 % margin, less the soft rows' slack
+            margin = MpcDrive().settings["margin"]
+            assert j.worst_use <= 1.0 - margin + 0.01  # its margin, less the soft rows' slack
 
 
 def test_the_clamp_keeps_a_bad_command_inside() -> None:
@@ -298,3 +299,16 @@ def test_drive_engine_runs_the_mpc_as_offline_and_the_drive_keeps_it_inside() ->
         assert np.max(np.abs(PLATFORM.stroke_use(o.pose[:3], o.pose[3:]))) <= 1.0
     assert drive.stats.emergencies == 0 and not drive.errors
     assert np.any(pose_of(out[-1]) != 0.0)
+
+
+def test_the_preset_is_a_valid_mpc_file() -> None:
+    """``data/mda/heliflight-r-mpc.toml`` names only known parameters and settings."""
+    import tomllib
+    from importlib import resources
+
+    text = resources.files("cuetune").joinpath("data", "mda", "heliflight-r-mpc.toml")
+    data = tomllib.loads(text.read_text(encoding="utf-8"))
+    assert data["family"] == "mpc"
+    d = MpcDrive(data["parameters"], settings=data["settings"], name=data["name"])
+    assert set(data["parameters"]) == set(d.names)
+    assert d.settings["prediction"] == "decay" and d.settings["horizon_s"] >= 2.0

@@ -29,8 +29,12 @@ soft (a feasible QP whatever the state), the accelerations hard. A clamp after t
 and counts how often it acts (:attr:`MpcRun.clamped`). The first sample starts from rest at
 neutral with every filter in its steady state (the kernel's convention).
 
-Solver choice: measured on the same QP sequence (benchmarks/mpc_solvers.py; docs in the
-report of issue 22): DAQP solved every step, to the others' optimum, fastest.
+Solver choice (``benchmarks/bench_mpc_solvers.py``: the same 2001 QPs of a saturating 20-s
+flight, 60 variables, 198 rows and 60 bounds, replayed by each solver with only the changed
+data updated): DAQP 0.15 ms per step at the median, OSQP 9.6 ms (to 1e-6), Clarabel 29 ms
+(rebuilt per step), PIQP 1.8 ms and ProxQP 0.6 ms but both returned solutions that broke a
+stroke row while reporting success; DAQP also has soft rows, which keep the QP feasible in any
+state, and a warm-started dense workspace (``daqp.Model``). Hence DAQP.
 """
 
 from __future__ import annotations
@@ -92,7 +96,7 @@ SETTINGS: dict[str, Any] = {
     "horizon_s": 2.0,
     "n_blocks": 10,
     "prediction": "hold",
-    "margin": 0.02,
+    "margin": 0.06,
     "relinearise_every": 1,
     "clamp": True,
 }
