@@ -40,6 +40,7 @@ state, and a warm-started dense workspace (``daqp.Model``). Hence DAQP.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -128,6 +129,26 @@ class MpcRun:
     iterations: list = field(default_factory=list)
 
 
+@lru_cache(maxsize=16)
+def _model(dt: float, g: float, r_z: tuple, blocks: tuple) -> tuple[M.Perception, M.Condensed]:
+    """The perception filters and the condensed model (no weight enters them): built once per
+    interval, platform head position and blocking, then shared (an optimiser's evaluations)."""
+    perc = M.perception_model(OTOLITH, CANAL, dt)
+    a, b, c, d, _, _ = M.simulator_model(perc, dt, g, np.array(r_z))
+    return perc, M.condense(a, b, c, d, np.array(blocks))
+
+
+@lru_cache(maxsize=64)
+def _aircraft(dt: float, n: int, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`cuetune.mda.mpc_model.aircraft_prediction`, cached like :func:`_model`."""
+    return M.aircraft_prediction(_model_perception(dt), n, rho)
+
+
+@lru_cache(maxsize=16)
+def _model_perception(dt: float) -> M.Perception:
+    return M.perception_model(OTOLITH, CANAL, dt)
+
+
 class MpcController:
     """The MPC stepped one sample at a time (see the module docstring).
 
@@ -163,9 +184,8 @@ class MpcController:
         self.prediction = st["prediction"]
         self.relin_every = int(st["relinearise_every"])
         self.use_clamp = bool(st["clamp"])
-        self.perc = M.perception_model(OTOLITH, CANAL, self.dt)
-        a, b, c, d, _, _ = M.simulator_model(self.perc, self.dt, self.g, self.r_z)
-        self.cond = M.condense(a, b, c, d, self.blocks)
+        self.perc, self.cond = _model(self.dt, self.g, tuple(self.r_z.tolist()),
+                                      tuple(self.blocks.tolist()))
         self._cost(drive)
         self._constraints(float(st["margin"]))
         self._setup_solver()
@@ -186,18 +206,18 @@ class MpcController:
         wy = np.tile(w_y, self.n)
         wm = np.tile(np.concatenate([w_p, w_v]), self.n)
         wu = np.repeat(self.blocks, 6) * np.tile(w_a, len(self.blocks))
-        gy = cd.y_u.T * wy                                   # Γ_yᵀ W
-        gm = cd.m_u.T * wm
-        h = gy @ cd.y_u + gm @ cd.m_u + np.diag(wu)
+        wp = S.weighted_product
+        h = wp(cd.y_u, wy, cd.y_u) + wp(cd.m_u, wm, cd.m_u) + np.diag(wu)
         h = 0.5 * (h + h.T)
         h += np.eye(self.n_u) * 1e-9 * np.trace(h) / self.n_u
         self.H = h
-        self.G = np.ascontiguousarray(gy)                    # for a perfect prediction
-        self.F_x = np.ascontiguousarray(gy @ cd.y_x + gm @ cd.m_x)
+        self.G = np.ascontiguousarray(cd.y_u.T * wy)         # Γ_yᵀ W, a perfect prediction
+        self.F_x = wp(cd.y_u, wy, cd.y_x) + wp(cd.m_u, wm, cd.m_x)
         rho = 1.0 if self.prediction == "hold" else float(np.exp(-self.dt / v["decay_s"]))
-        psi_z, psi_w = M.aircraft_prediction(self.perc, self.n, rho)
-        self.F_z = np.ascontiguousarray(gy @ psi_z)
-        self.F_w = np.ascontiguousarray(gy @ psi_w)
+        psi_z, psi_w = _aircraft(self.dt, self.n, rho)
+        self.F_z = wp(cd.y_u, wy, psi_z)
+        self.F_w = wp(cd.y_u, wy, psi_w)
+        self._no_z = np.zeros((self.n_u, 0))
         # perceived signal of level rest (absolute = deviation + this)
         s_lvl = np.array([0.0, 0.0, -self.g, 0.0, 0.0, 0.0])
         self.y_level = self.perc.C @ self.perc.steady_state(s_lvl) + self.perc.D @ s_lvl
@@ -258,11 +278,12 @@ class MpcController:
                             np.asarray(omega_dot, float), self.r_z, self.g, self.w)
         if self.k == 0:
             self.z[:] = self.perc.steady_state(self.w)
+        q = np.empty(self.n_u)
         if future is not None:
             dev = (np.asarray(future, float) - self.y_level).reshape(-1)
-            q = self.F_x @ self.x - self.G @ dev
+            S.cost_vector(self.F_x, self.x, self._no_z, self.z[:0], self.G, dev, q)
         else:
-            q = self.F_x @ self.x - self.F_z @ self.z - self.F_w @ self.w
+            S.cost_vector(self.F_x, self.x, self.F_z, self.z, self.F_w, self.w, q)
         relin = self.k % self.relin_every == 0
         S.qp_vectors(self.x, q, self.cond.g_x, self.cond.g_u, self.env_lo, self.env_hi,
                      self.leg_lo, self.leg_hi, self.base, self.top, self.n_u, relin, self.A,

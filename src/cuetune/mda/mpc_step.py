@@ -296,3 +296,39 @@ def aircraft_stimulus(f_rc: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray
     out[1] = f[1]
     out[2] = f[2] + g
     out[3:6] = omega
+
+
+@nb.njit(**_JIT)
+def weighted_product(a: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``aᵀ diag(w) b`` by plain loops (built once per controller; the loops keep a shared
+    machine's threaded BLAS, slow on these small products under load, out of it)."""
+    n, p = a.shape
+    q = b.shape[1]
+    out = np.zeros((p, q))
+    for r in range(n):
+        wr = w[r]
+        if wr == 0.0:
+            continue
+        for i in range(p):
+            ai = a[r, i] * wr
+            if ai != 0.0:
+                for j in range(q):
+                    out[i, j] += ai * b[r, j]
+    return out
+
+
+@nb.njit(**_JIT)
+def cost_vector(f_x: np.ndarray, x: np.ndarray, f_z: np.ndarray, z: np.ndarray,
+                f_w: np.ndarray, w: np.ndarray, out: np.ndarray) -> None:
+    """``out = F_x x − F_z z − F_w w``: the QP's cost vector under a hold or decay prediction
+    (``F_w`` may stand for the stacked future ``G`` and ``w`` for its deviations, ``F_z`` then
+    empty)."""
+    for i in range(out.size):
+        s = 0.0
+        for j in range(x.size):
+            s += f_x[i, j] * x[j]
+        for j in range(z.size):
+            s -= f_z[i, j] * z[j]
+        for j in range(w.size):
+            s -= f_w[i, j] * w[j]
+        out[i] = s
