@@ -79,8 +79,12 @@ class MdaEngine(Engine):
         self._streamer = drive.streamer(self._prep)
 
     def reset(self) -> None:
-        """Start over: the next :meth:`step` starts the family in its steady state."""
-        self._streamer.reset()
+        """Start over: the next :meth:`step` starts the family in its steady state (the
+        streamer's own ``reset`` where it has one, else a new streamer)."""
+        if hasattr(self._streamer, "reset"):
+            self._streamer.reset()
+        else:
+            self._streamer = self.drive.streamer(self._prep)
 
     def step(self, f: Any, omega: Any, omega_dot: Any, point: str = "cg") -> np.ndarray:
         """Advance one interval with one aircraft sample (see :meth:`Engine.step`)."""
