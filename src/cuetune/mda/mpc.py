@@ -27,7 +27,10 @@ DAQP (dual active set, warm-started from the last active set), the envelope and 
 soft (a feasible QP whatever the state), the accelerations hard. A clamp after the solver
 (:func:`cuetune.mda.mpc_step.clamp`) keeps every command inside the envelope and the stroke
 and counts how often it acts (:attr:`MpcRun.clamped`). The first sample starts from rest at
-neutral with every filter in its steady state (the kernel's convention).
+neutral, the aircraft's perception filters in the steady state of its first sample and the
+simulator's in that of rest (the kernel's convention). Unlike the CWA, whose tilt starts at its
+steady target, the MPC is not pre-tilted: a record that begins with a sustained specific force
+sees it tilt in from neutral over the first second or so.
 
 Solver choice (``benchmarks/bench_mpc_solvers.py``: the same 2001 QPs of a saturating 20-s
 flight, 60 variables, 198 rows and 60 bounds, replayed by each solver with only the changed
