@@ -42,7 +42,7 @@ state, and a warm-started dense workspace (``daqp.Model``). Hence DAQP.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -121,15 +121,16 @@ class MpcRun:
         constraint sample by more than 1e-6.
     failed : int
         Samples the solver did not report optimal (the clamp then acts on the last plan).
-    iterations : list
-        Solver iterations per sample.
+    iterations, max_iterations : int
+        Solver iterations in all and at the worst sample (counters: a drive runs for hours).
     """
 
     clamped: int = 0
     braked: int = 0
     soft_violated: int = 0
     failed: int = 0
-    iterations: list = field(default_factory=list)
+    iterations: int = 0
+    max_iterations: int = 0
 
 
 @lru_cache(maxsize=16)
@@ -314,7 +315,9 @@ class MpcController:
         else:
             d.update(f=q, bupper=self.hi, blower=self.lo)
         x, _, flag, info = d.solve()
-        self.stats.iterations.append(int(info["iterations"]))
+        it = int(info["iterations"])
+        self.stats.iterations += it
+        self.stats.max_iterations = max(self.stats.max_iterations, it)
         if flag < 1:
             self.stats.failed += 1
             # the last plan shifted by one sample is what is left
