@@ -312,3 +312,25 @@ def test_the_preset_is_a_valid_mpc_file() -> None:
     d = MpcDrive(data["parameters"], settings=data["settings"], name=data["name"])
     assert set(data["parameters"]) == set(d.names)
     assert d.settings["prediction"] == "decay" and d.settings["horizon_s"] >= 2.0
+
+
+def test_cuetune_drive_takes_the_mpc_preset(tmp_path) -> None:
+    """``cuetune drive --mts heliflight-r-mpc`` builds the MPC engine (a family preset or file
+    by its ``family`` key; an MTS keeps the CWA's engine) and runs (no input: it parks and
+    stops at ``--duration``, exit 0)."""
+    from typer.testing import CliRunner
+
+    from cuetune.cli import app
+    from cuetune.drive.app import family_of, make_engine
+    from cuetune.drive.engine import Engine
+    from cuetune.drive.mda_engine import MdaEngine
+
+    r_p = np.zeros(3)
+    assert isinstance(make_engine("heliflight-r-mpc", PLATFORM, r_p, 100.0), MdaEngine)
+    assert type(make_engine("heliflight-r-baseline", PLATFORM, r_p, 100.0)) is Engine
+    f = tmp_path / "mine.toml"
+    f.write_text('family = "mpc"\nname = "mine"\n[settings]\nprediction = "hold"\n')
+    assert family_of(str(f)) == "mpc"
+    res = CliRunner().invoke(app, ["drive", "--source", "jsbsim://127.0.0.1:0", "--dry-run",
+                                   "--mts", str(f), "--duration", "0.3", "--no-view"])
+    assert res.exit_code == 0, res.output

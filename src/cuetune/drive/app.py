@@ -81,14 +81,48 @@ def _stop_on_signals(drive: Drive) -> Iterator[None]:
             signal.signal(sig, h)
 
 
+def family_of(source: str) -> str:
+    """The ``family`` of an MTS/MDA source: ``"cwa"`` for an MTS preset or a file without the
+    key, else the key of the file or of the family preset (``data/mda``)."""
+    import tomllib
+
+    from ..presets import list_presets
+
+    path = Path(source)
+    if path.is_file() and path.suffix.lower() == ".toml":
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            return "cwa"  # load_mts names the problem
+        fam = data.get("family", "cwa")
+        return fam if isinstance(fam, str) else "cwa"
+    if not path.is_file() and str(source) in list_presets("mda"):
+        from importlib import resources
+
+        text = resources.files("cuetune").joinpath("data", "mda", f"{source}.toml")
+        return str(tomllib.loads(text.read_text(encoding="utf-8")).get("family", "cwa"))
+    return "cwa"
+
+
+def make_engine(source: str, platform: Any, r_p: np.ndarray, rate_hz: float) -> Any:
+    """The engine of ``--mts``: the CWA's compiled step for an MTS; for a family file or
+    preset (``family = "mpc"``, ...), the family's streamer behind the same interface
+    (:class:`cuetune.drive.mda_engine.MdaEngine`)."""
+    if family_of(source) == "cwa":
+        return Engine(load_mts(source), platform, r_p, rate_hz)
+    from ..mda.registry import load_drive
+    from .mda_engine import MdaEngine
+
+    return MdaEngine(load_drive(source), platform, r_p, rate_hz)
+
+
 def build(opts: DriveOptions) -> Drive:
     """The drive's stages from the options (nothing runs yet)."""
     if not (math.isfinite(opts.rate_hz) and 10.0 <= opts.rate_hz <= 2000.0):
         raise CuetuneError(f"--rate {opts.rate_hz!r}: expected 10-2000 Hz")
-    mts = load_mts(opts.mts)
     platform = load_platform(opts.platform)
     offset = pilot_offset_m(opts.aircraft, opts.pilot_offset)
-    engine = Engine(mts, platform, offset.vector_m, opts.rate_hz)
+    engine = make_engine(opts.mts, platform, offset.vector_m, opts.rate_hz)
     cfg = SafetyConfig(engage_s=opts.engage_s, enabled=opts.safety)
     sink = open_sink(opts.sink, opts.template, opts.text, opts.baud)
     log = DriveLog(opts.log) if opts.log is not None else None
