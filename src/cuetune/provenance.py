@@ -18,7 +18,7 @@ from . import __version__
 #: the log parsers, the engine of campaigns); the order is the one printed
 RESULT_PACKAGES: tuple[str, ...] = (
     "numpy", "scipy", "numba", "llvmlite", "pandas", "pyarrow", "jsbsim", "cma", "clarabel",
-    "pyulog", "pymavlink", "dask", "distributed", "matplotlib",
+    "daqp", "pyulog", "pymavlink", "dask", "distributed", "matplotlib",
 )
 
 

@@ -136,9 +136,9 @@ def optimise(
         from ._mda import optimise_family, refuse_cwa_only
 
         refuse_cwa_only(family, free=free, bounds=bounds, validate=validate,
-                        limit_quantile=limit_quantile, method=method != "de",
-                        objective=objective != "vmpe")
-        recs, _ = training_and_validation(records, train, None, ropts)
+                        calibrate=calibrate, limit_quantile=limit_quantile,
+                        method=method != "de", objective=objective != "vmpe")
+        recs, _, _ = training_and_validation(records, train, None, ropts)
         # one family evaluation runs whole records: the CWA's default budget would take hours
         fam_budget = FAMILY_DEFAULT_BUDGET if budget == 20000 else budget
         optimise_family(recs, family, mts, platform, fam_budget, seed, _axes(axes),
