@@ -6,16 +6,13 @@ from __future__ import annotations
 import datetime as _dt
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
 from ..assess import Assessment, assess, prepare_record
 from ..errors import CuetuneError
-from ..metrics import (
-    AXES,
-    axis_indices,
-    resolve_axes,
-)
+from ..metrics import AXES, axis_indices, resolve_axes
 from ..perception import Thresholds
 from ..platform import Platform, load_platform
 from ..records import FlightRecord, load_record
@@ -33,6 +30,42 @@ def _as_record(item: FlightRecord | str | Path, i: int) -> tuple[FlightRecord, P
     if not p.is_file():
         raise CuetuneError(f"record {i}: file {str(item)!r} not found")
     return load_record(p), p
+
+
+def _mts_sources(mts_list: Sequence[MotionTuningSet | str | Path],
+                 mts_sources: Sequence[str] | None) -> list[str]:
+    """The MTSs' sources for the report: as given, else the preset name, path or MTS name."""
+    if mts_sources is not None:
+        return list(mts_sources)
+    return [m if isinstance(m, str) else (str(m) if isinstance(m, Path) else m.name)
+            for m in mts_list]
+
+
+def _platform(platform: Platform | str | Path,
+              platform_source: str | None) -> tuple[Platform, str]:
+    """The platform, loaded when a preset name or a file, and its source for the report."""
+    plat_src = platform_source or (platform.name if isinstance(platform, Platform)
+                                   else str(platform))
+    plat = platform if isinstance(platform, Platform) else load_platform(platform)
+    return plat, plat_src
+
+
+def _axes(axes: Sequence[str] | None, who: str,
+          records: Sequence[FlightRecord] | None = None) -> tuple[str, ...]:
+    """The VMPE's axes in :data:`~cuetune.metrics.AXES` order; ``["dominant"]`` resolved on
+    ``records`` (:func:`cuetune.metrics.resolve_axes`) when they are given."""
+    try:
+        names = resolve_axes(axes, records) if records is not None else (
+            list(axes) if axes is not None else None)
+        idx = axis_indices(names)
+    except ValueError as exc:
+        raise CuetuneError(f"{who}: {exc}") from None
+    return tuple(AXES[i] for i in idx)
+
+
+def _now() -> str:
+    """When the result was made (UTC, ISO 8601, to the second)."""
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
 def run_study(
@@ -68,7 +101,7 @@ def run_study(
     name : study title
     thresholds : perception thresholds (default SIMONA values)
     record_sources, mts_sources, platform_source, description, study_path :
-        Provenance for the report (filled in by :func:`load_study`).
+        Provenance for the report (filled in by :func:`~cuetune.study.load_study`).
 
     Returns
     -------
@@ -88,9 +121,7 @@ def run_study(
     recs = [r for r, _ in loaded]
     sources = list(record_sources) if record_sources is not None else [p for _, p in loaded]
     mtss = [load_mts(m) for m in mts_list]
-    msources = (list(mts_sources) if mts_sources is not None
-                else [m if isinstance(m, str) else (str(m) if isinstance(m, Path) else m.name)
-                      for m in mts_list])
+    msources = _mts_sources(mts_list, mts_sources)
     conds = list(record_labels) if record_labels is not None else [r.name for r in recs]
     mlabels = list(mts_labels) if mts_labels is not None else [m.name for m in mtss]
     if len(conds) != len(recs):
@@ -99,17 +130,29 @@ def run_study(
         raise CuetuneError(f"study: {len(mlabels)} MTS labels for {len(mtss)} MTSs")
     _check_labels(conds, "record")
     _check_labels(mlabels, "MTS")
-    plat_src = platform_source or (platform.name if isinstance(platform, Platform)
-                                   else str(platform))
-    plat = platform if isinstance(platform, Platform) else load_platform(platform)
-    try:
-        idx = axis_indices(resolve_axes(axes, recs))
-    except ValueError as exc:
-        raise CuetuneError(f"study: {exc}") from None
-    axes_t = tuple(AXES[i] for i in idx)
+    plat, plat_src = _platform(platform, platform_source)
+    axes_t = _axes(axes, "study", recs)
     rat = check_ratings(ratings, conds, mlabels)
     thr = thresholds or Thresholds()
+    assessments, rows = _assess_pairs(recs, conds, mtss, mlabels, plat, axes_t, thr, progress)
+    shas = [record_sha256(r, p) for r, p in zip(recs, sources, strict=True)]
+    return StudyResult(
+        name=name, conditions=conds, mts_labels=mlabels, records=recs, mts=mtss, platform=plat,
+        axes=axes_t, assessments=assessments, metrics=_with_ratings(pd.DataFrame(rows), rat),
+        ratings=rat, record_sources=sources, record_sha256=shas,
+        mts_sources=msources, platform_source=plat_src, thresholds=thr,
+        description=description, study_path=study_path, created=_now(),
+        runs=[Run(c, None, r, p, h) for c, r, p, h in zip(conds, recs, sources, shas,
+                                                          strict=True)],
+    )
 
+
+def _assess_pairs(recs: Sequence[FlightRecord], conds: Sequence[str],
+                  mtss: Sequence[MotionTuningSet], mlabels: Sequence[str], plat: Platform,
+                  axes_t: tuple[str, ...], thr: Thresholds, progress: Progress | None,
+                  ) -> tuple[dict[tuple[str, str], Assessment], list[dict[str, Any]]]:
+    """Assess every MTS on every record, condition by condition: the assessments by
+    (condition, MTS label) and the metrics rows (:func:`~cuetune.study.metrics_row`)."""
     total, done = len(recs) * len(mtss), 0
     assessments: dict[tuple[str, str], Assessment] = {}
     rows = []
@@ -123,18 +166,7 @@ def run_study(
             done += 1
             if progress is not None:
                 progress(done, total, f"{cond} × {lab}: VMPE {a.vmpe_nrmse_percent:.2f} %")
-    metrics = _with_ratings(pd.DataFrame(rows), rat)
-    shas = [record_sha256(r, p) for r, p in zip(recs, sources, strict=True)]
-    return StudyResult(
-        name=name, conditions=conds, mts_labels=mlabels, records=recs, mts=mtss, platform=plat,
-        axes=axes_t, assessments=assessments, metrics=metrics, ratings=rat,
-        record_sources=sources, record_sha256=shas,
-        mts_sources=msources, platform_source=plat_src, thresholds=thr,
-        description=description, study_path=study_path,
-        created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        runs=[Run(c, None, r, p, h) for c, r, p, h in zip(conds, recs, sources, shas,
-                                                          strict=True)],
-    )
+    return assessments, rows
 
 
 def run_trial(
@@ -183,11 +215,31 @@ def run_trial(
     if len(mlabels) != len(mtss):
         raise CuetuneError(f"trial: {len(mlabels)} MTS labels for {len(mtss)} MTSs")
     _check_labels(mlabels, "MTS")
-    msources = (list(mts_sources) if mts_sources is not None
-                else [m if isinstance(m, str) else (str(m) if isinstance(m, Path) else m.name)
-                      for m in mts_list])
+    msources = _mts_sources(mts_list, mts_sources)
     conds = list(dict.fromkeys(r.condition for r in runs))
     _check_labels(conds, "condition")
+    by = _runs_by_pair(runs, conds, mlabels)
+    plat, plat_src = _platform(platform, platform_source)
+    axes_t = _axes(axes, "trial")
+    thr = thresholds or Thresholds()
+    rat = _trial_ratings(by, conds, mlabels)
+    ordered = [by[(c, m)] for c in conds for m in mlabels]
+    assessments, rows = _assess_runs(ordered, mtss, mlabels, plat, axes_t, thr, progress)
+    return StudyResult(
+        name=name, conditions=conds, mts_labels=mlabels, records=[r.record for r in ordered],
+        mts=mtss, platform=plat, axes=axes_t, assessments=assessments,
+        metrics=_with_ratings(pd.DataFrame(rows), rat), ratings=rat,
+        record_sources=[r.source for r in ordered],
+        record_sha256=[r.sha256 for r in ordered], mts_sources=msources,
+        platform_source=plat_src, thresholds=thr, description=description,
+        study_path=study_path, created=_now(), runs=ordered,
+    )
+
+
+def _runs_by_pair(runs: Sequence[Run], conds: Sequence[str],
+                  mlabels: Sequence[str]) -> dict[tuple[str, str], Run]:
+    """The runs by (condition, MTS label): each MTS of ``mlabels`` flown exactly once in each
+    condition (a run naming an unknown MTS, a pair flown twice or not at all is refused)."""
     by: dict[tuple[str, str], Run] = {}
     for i, r in enumerate(runs, 1):
         if r.mts not in mlabels:
@@ -202,21 +254,24 @@ def run_trial(
         c, m = missing[0]
         raise CuetuneError(f"trial: no run of {c!r} with {m!r} ({len(missing)} pair(s) missing);"
                            " every MTS must be flown in every condition")
-    plat_src = platform_source or (platform.name if isinstance(platform, Platform)
-                                   else str(platform))
-    plat = platform if isinstance(platform, Platform) else load_platform(platform)
-    try:
-        idx = axis_indices(list(axes) if axes is not None else None)
-    except ValueError as exc:
-        raise CuetuneError(f"trial: {exc}") from None
-    axes_t = tuple(AXES[i] for i in idx)
-    thr = thresholds or Thresholds()
+    return by
+
+
+def _trial_ratings(by: dict[tuple[str, str], Run], conds: Sequence[str],
+                   mlabels: Sequence[str]) -> pd.DataFrame | None:
+    """The rated runs' ratings (``condition, mts, rating, scale``, checked), or ``None``."""
     rated = [{"condition": r.condition, "mts": r.mts, "rating": r.rating, "scale": r.scale,
               "_where": f"run {r.condition!r} × {r.mts!r}"}
              for r in by.values() if r.rating is not None]
-    rat = check_ratings(pd.DataFrame(rated), conds, mlabels) if rated else None
+    return check_ratings(pd.DataFrame(rated), conds, mlabels) if rated else None
 
-    ordered = [by[(c, m)] for c in conds for m in mlabels]
+
+def _assess_runs(ordered: Sequence[Run], mtss: Sequence[MotionTuningSet],
+                 mlabels: Sequence[str], plat: Platform, axes_t: tuple[str, ...],
+                 thr: Thresholds, progress: Progress | None,
+                 ) -> tuple[dict[tuple[str, str], Assessment], list[dict[str, Any]]]:
+    """Assess each run with the MTS it was flown with (filling in a missing ``sha256``): the
+    assessments by (condition, MTS label) and the metrics rows."""
     assessments: dict[tuple[str, str], Assessment] = {}
     rows = []
     for done, r in enumerate(ordered, 1):
@@ -229,13 +284,4 @@ def run_trial(
         if progress is not None:
             progress(done, len(ordered), f"{r.condition} × {r.mts}: VMPE "
                                          f"{a.vmpe_nrmse_percent:.2f} %")
-    return StudyResult(
-        name=name, conditions=conds, mts_labels=mlabels, records=[r.record for r in ordered],
-        mts=mtss, platform=plat, axes=axes_t, assessments=assessments,
-        metrics=_with_ratings(pd.DataFrame(rows), rat), ratings=rat,
-        record_sources=[r.source for r in ordered],
-        record_sha256=[r.sha256 for r in ordered], mts_sources=msources,
-        platform_source=plat_src, thresholds=thr, description=description,
-        study_path=study_path, created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        runs=ordered,
-    )
+    return assessments, rows

@@ -13,10 +13,7 @@ from typing import Any
 import pandas as pd
 
 from ..errors import CuetuneError
-from ..metrics import (
-    axis_indices,
-    is_dominant,
-)
+from ..metrics import axis_indices, is_dominant
 from ..platform import Platform, load_platform
 from ..record_options import RecordOptions
 from ..records import FlightRecord
@@ -99,7 +96,7 @@ def _resolve(base: Path, source: str) -> Path:
 def load_study(path: str | Path, default_platform: str = "heliflight-r",
                record_options: RecordOptions | None = None,
                warn: Callable[[str], None] | None = None) -> StudySpec:
-    """Read a study file (TOML, see the module docstring); load every record and MTS.
+    """Read a study file (TOML, see :mod:`cuetune.study`); load every record and MTS.
 
     Parameters
     ----------
@@ -117,6 +114,38 @@ def load_study(path: str | Path, default_platform: str = "heliflight-r",
         ratings file naming an unknown condition or MTS.
     """
     path = Path(path)
+    data = _read_study_toml(path)
+    recs_raw, mts_raw, runs_raw = _study_tables(path, data)
+    records, rlabels, rsources = _load_record_tables(path, recs_raw, record_options, warn)
+    mtss, mlabels, msources, rating_frames = _load_mts_tables(path, mts_raw)
+    if "ratings" in data:
+        rating_frames.insert(0, _read_ratings(_resolve(path.parent, str(data["ratings"])),
+                                              str(path)))
+    _check_labels(rlabels, "record")
+    _check_labels(mlabels, "MTS")
+    runs = (_load_runs(path, runs_raw, data.get("scale"), mlabels, record_options, warn)
+            if runs_raw else None)
+    if runs and rating_frames:
+        raise CuetuneError(f"{path}: a flight trial's ratings go into its [[run]] tables "
+                           "(rating = ..., scale = ...), not into ratings files")
+    platform, plat_resolved = _load_study_platform(path, data, default_platform)
+    axes = data.get("axes")
+    if axes is not None:
+        if not isinstance(axes, list):
+            raise CuetuneError(f"{path}: axes must be a list such as [\"roll\", \"pitch\"]")
+        _check_axes(axes, str(path))
+    ratings = None
+    if rating_frames:
+        ratings = check_ratings(pd.concat(rating_frames, ignore_index=True), rlabels, mlabels)
+    return StudySpec(name=str(data.get("name", path.stem)), records=records,
+                     record_labels=rlabels, record_sources=rsources, mts=mtss, mts_labels=mlabels,
+                     mts_sources=msources, platform=platform, platform_source=plat_resolved,
+                     axes=axes, ratings=ratings, path=path,
+                     description=str(data.get("description", "")), runs=runs)
+
+
+def _read_study_toml(path: Path) -> dict[str, Any]:
+    """The study file's TOML content, its top-level keys checked against ``_STUDY_KEYS``."""
     if path.is_dir():
         raise CuetuneError(f"{path}: is a folder; give the study file (TOML) inside it")
     if not path.is_file():
@@ -127,11 +156,16 @@ def load_study(path: str | Path, default_platform: str = "heliflight-r",
         raise CuetuneError(f"{path}: cannot read study file ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise CuetuneError(f"{path}: not valid TOML ({exc})") from None
-    base = path.parent
     unknown = sorted(set(data) - _STUDY_KEYS)
     if unknown:
         raise CuetuneError(f"{path}: unknown key {unknown[0]!r}; known: "
                            f"{', '.join(sorted(_STUDY_KEYS))}")
+    return data
+
+
+def _study_tables(path: Path, data: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """The ``[[record]]``, ``[[mts]]`` and ``[[run]]`` tables: records or runs (not both), and
+    at least one MTS."""
     recs_raw = data.get("record", [])
     mts_raw = data.get("mts", [])
     runs_raw = data.get("run", [])
@@ -145,7 +179,13 @@ def load_study(path: str | Path, default_platform: str = "heliflight-r",
                            " (or [[run]] tables for a flight trial)")
     if not isinstance(mts_raw, list) or not mts_raw:
         raise CuetuneError(f"{path}: the study has no MTSs; add [[mts]] tables with a source")
+    return recs_raw, mts_raw, runs_raw
 
+
+def _load_record_tables(path: Path, recs_raw: list, record_options: RecordOptions | None,
+                        warn: Callable[[str], None] | None,
+                        ) -> tuple[list[FlightRecord], list[str], list[Path | None]]:
+    """Load each ``[[record]]`` table's record: the records, their labels and their files."""
     records, rlabels, rsources = [], [], []
     for i, entry in enumerate(recs_raw, 1):
         where = f"{path}: [[record]] {i}"
@@ -154,7 +194,7 @@ def load_study(path: str | Path, default_platform: str = "heliflight-r",
         opts = (record_options or RecordOptions()).updated(entry, where)
         if not isinstance(entry.get("path"), str) or not entry["path"].strip():
             raise CuetuneError(f"{where}: give the record's path")
-        rp = _resolve(base, entry["path"])
+        rp = _resolve(path.parent, entry["path"])
         if not rp.is_file():
             raise CuetuneError(f"{where}: record file {entry['path']!r} not found "
                                f"(looked for {rp})")
@@ -165,7 +205,13 @@ def load_study(path: str | Path, default_platform: str = "heliflight-r",
         records.append(rec)
         rlabels.append(str(entry.get("label", rec.name)))
         rsources.append(rp)
+    return records, rlabels, rsources
 
+
+def _load_mts_tables(path: Path, mts_raw: list) -> tuple[list[MotionTuningSet], list[str],
+                                                          list[str], list[pd.DataFrame]]:
+    """Load each ``[[mts]]`` table's MTS: the MTSs, their labels, their resolved sources and
+    the ratings files of the MTSs that name one (read, not yet checked against the labels)."""
     mtss, mlabels, msources = [], [], []
     rating_frames = []
     for i, entry in enumerate(mts_raw, 1):
@@ -178,7 +224,7 @@ def load_study(path: str | Path, default_platform: str = "heliflight-r",
         src = entry.get("source")
         if not isinstance(src, str) or not src.strip():
             raise CuetuneError(f"{where}: give the MTS's source (a preset name or a TOML file)")
-        cand = _resolve(base, src)
+        cand = _resolve(path.parent, src)
         resolved = str(cand) if (cand.exists() or src.lower().endswith(".toml")) else src
         try:
             m = load_mts(resolved)
@@ -189,42 +235,32 @@ def load_study(path: str | Path, default_platform: str = "heliflight-r",
         mlabels.append(label)
         msources.append(resolved)
         if "ratings" in entry:
-            rating_frames.append(_read_ratings(_resolve(base, str(entry["ratings"])), where,
-                                               mts_label=label))
-    if "ratings" in data:
-        rating_frames.insert(0, _read_ratings(_resolve(base, str(data["ratings"])), str(path)))
-    _check_labels(rlabels, "record")
-    _check_labels(mlabels, "MTS")
-    runs = (_load_runs(path, runs_raw, data.get("scale"), mlabels, record_options, warn)
-            if runs_raw else None)
-    if runs and rating_frames:
-        raise CuetuneError(f"{path}: a flight trial's ratings go into its [[run]] tables "
-                           "(rating = ..., scale = ...), not into ratings files")
+            rating_frames.append(_read_ratings(_resolve(path.parent, str(entry["ratings"])),
+                                               where, mts_label=label))
+    return mtss, mlabels, msources, rating_frames
 
+
+def _load_study_platform(path: Path, data: dict[str, Any],
+                         default_platform: str) -> tuple[Platform, str]:
+    """The study's platform (its ``platform`` key, a preset or a file relative to the study
+    file, else ``default_platform``) and its source as resolved."""
     plat_src = str(data.get("platform", default_platform))
-    pcand = _resolve(base, plat_src)
+    pcand = _resolve(path.parent, plat_src)
     plat_resolved = str(pcand) if pcand.is_file() else plat_src
     try:
         platform = load_platform(plat_resolved)
     except CuetuneError as exc:
         raise CuetuneError(f"{path}: platform: {exc}") from None
-    axes = data.get("axes")
-    if axes is not None:
-        if not isinstance(axes, list):
-            raise CuetuneError(f"{path}: axes must be a list such as [\"roll\", \"pitch\"]")
-        try:
-            if not is_dominant(axes):  # ["dominant"]: the records' dominant axes
-                axis_indices(axes)
-        except ValueError as exc:
-            raise CuetuneError(f"{path}: {exc}") from None
-    ratings = None
-    if rating_frames:
-        ratings = check_ratings(pd.concat(rating_frames, ignore_index=True), rlabels, mlabels)
-    return StudySpec(name=str(data.get("name", path.stem)), records=records,
-                     record_labels=rlabels, record_sources=rsources, mts=mtss, mts_labels=mlabels,
-                     mts_sources=msources, platform=platform, platform_source=plat_resolved,
-                     axes=axes, ratings=ratings, path=path,
-                     description=str(data.get("description", "")), runs=runs)
+    return platform, plat_resolved
+
+
+def _check_axes(axes: list[str], where: str) -> None:
+    """Refuse unknown axis names (``["dominant"]``, the records' dominant axes, is allowed)."""
+    try:
+        if not is_dominant(axes):  # ["dominant"]: the records' dominant axes
+            axis_indices(axes)
+    except ValueError as exc:
+        raise CuetuneError(f"{where}: {exc}") from None
 
 
 def _load_runs(path: Path, runs_raw: list, default_scale: Any, mts_labels: list[str],
@@ -322,58 +358,61 @@ def study_spec(study_toml: Path | None, records: list[str], mts: list[str], plat
     CuetuneError
         Any bad input.
     """
-    if study_toml is not None:
-        if records or mts:
-            raise CuetuneError("study: give a study file or --record/--mts lists, not both")
-        spec = load_study(study_toml, default_platform=platform,
-                          record_options=record_options, warn=warn)
-        if axes is not None:
-            try:
-                if not is_dominant(axes):
-                    axis_indices(axes)
-            except ValueError as exc:
-                raise CuetuneError(f"study: {exc}") from None
-            spec.axes = list(axes)
-        if ratings is not None and spec.runs:
-            raise CuetuneError("study: --ratings is for a study of records; a flight trial's "
-                               "ratings are in its [[run]] tables")
-        if ratings is not None:
-            extra = _read_ratings(Path(ratings), "--ratings")
-            both = extra if spec.ratings is None else pd.concat(
-                [spec.ratings.assign(_where="study file"), extra], ignore_index=True)
-            spec.ratings = check_ratings(both, spec.record_labels, spec.mts_labels)
-    else:
-        if not records:
-            raise CuetuneError("study: no records; give a study file or at least one --record")
-        if not mts:
-            raise CuetuneError("study: no MTSs; give a study file or at least one --mts")
-        recs, rlabels, rsources = [], [], []
-        for i, item in enumerate(records, 1):
-            label, src = _split_label(item)
-            p = Path(src)
-            if not p.is_file():
-                raise CuetuneError(f"--record {i}: record file {src!r} not found")
-            rec = (record_options or RecordOptions()).load(p, warn=warn)
-            recs.append(rec)
-            rlabels.append(label or rec.name)
-            rsources.append(p)
-        mtss, mlabels, msources = [], [], []
-        for i, item in enumerate(mts, 1):
-            label, src = _split_label(item)
-            try:
-                m = load_mts(src)
-            except CuetuneError as exc:
-                raise CuetuneError(f"--mts {i}: {exc}") from None
-            mtss.append(m)
-            mlabels.append(label or m.name)
-            msources.append(src)
-        _check_labels(rlabels, "record")
-        _check_labels(mlabels, "MTS")
-        rat = None
-        if ratings is not None:
-            rat = check_ratings(_read_ratings(Path(ratings), "--ratings"), rlabels, mlabels)
-        spec = StudySpec(name="study", records=recs, record_labels=rlabels,
-                         record_sources=rsources, mts=mtss, mts_labels=mlabels,
-                         mts_sources=msources, platform=load_platform(platform),
-                         platform_source=platform, axes=axes, ratings=rat)
+    if study_toml is None:
+        return _spec_from_lists(records, mts, platform, ratings, axes, record_options, warn)
+    if records or mts:
+        raise CuetuneError("study: give a study file or --record/--mts lists, not both")
+    spec = load_study(study_toml, default_platform=platform,
+                      record_options=record_options, warn=warn)
+    if axes is not None:
+        _check_axes(axes, "study")
+        spec.axes = list(axes)
+    if ratings is not None and spec.runs:
+        raise CuetuneError("study: --ratings is for a study of records; a flight trial's "
+                           "ratings are in its [[run]] tables")
+    if ratings is not None:
+        extra = _read_ratings(Path(ratings), "--ratings")
+        both = extra if spec.ratings is None else pd.concat(
+            [spec.ratings.assign(_where="study file"), extra], ignore_index=True)
+        spec.ratings = check_ratings(both, spec.record_labels, spec.mts_labels)
     return spec
+
+
+def _spec_from_lists(records: list[str], mts: list[str], platform: str, ratings: Path | None,
+                     axes: list[str] | None, record_options: RecordOptions | None,
+                     warn: Callable[[str], None] | None) -> StudySpec:
+    """The study of ``cuetune study --record ... --mts ...`` (no study file): see
+    :func:`study_spec`."""
+    if not records:
+        raise CuetuneError("study: no records; give a study file or at least one --record")
+    if not mts:
+        raise CuetuneError("study: no MTSs; give a study file or at least one --mts")
+    recs, rlabels, rsources = [], [], []
+    for i, item in enumerate(records, 1):
+        label, src = _split_label(item)
+        p = Path(src)
+        if not p.is_file():
+            raise CuetuneError(f"--record {i}: record file {src!r} not found")
+        rec = (record_options or RecordOptions()).load(p, warn=warn)
+        recs.append(rec)
+        rlabels.append(label or rec.name)
+        rsources.append(p)
+    mtss, mlabels, msources = [], [], []
+    for i, item in enumerate(mts, 1):
+        label, src = _split_label(item)
+        try:
+            m = load_mts(src)
+        except CuetuneError as exc:
+            raise CuetuneError(f"--mts {i}: {exc}") from None
+        mtss.append(m)
+        mlabels.append(label or m.name)
+        msources.append(src)
+    _check_labels(rlabels, "record")
+    _check_labels(mlabels, "MTS")
+    rat = None
+    if ratings is not None:
+        rat = check_ratings(_read_ratings(Path(ratings), "--ratings"), rlabels, mlabels)
+    return StudySpec(name="study", records=recs, record_labels=rlabels,
+                     record_sources=rsources, mts=mtss, mts_labels=mlabels,
+                     mts_sources=msources, platform=load_platform(platform),
+                     platform_source=platform, axes=axes, ratings=rat)

@@ -11,14 +11,7 @@ import pandas as pd
 
 from .. import __version__
 from ..assess import RMSE_UNITS, Assessment
-from ..metrics import (
-    AXES,
-    DOFS,
-    KINDS,
-    NEAR_LIMIT_PERCENT,
-    finite_or_none,
-    vmpe_kind,
-)
+from ..metrics import AXES, DOFS, KINDS, NEAR_LIMIT_PERCENT, finite_or_none, vmpe_kind
 from ..records import _jsonable
 from ..trial import RATING_BANDS, RATING_SCALES, Run, control_ranges, station_keeping
 from .result import StudyResult
