@@ -429,9 +429,8 @@ def test_cli_bound_writes_json_with_true_names_and_signals(tmp_path) -> None:
 def test_study_report_gets_optimum_and_lower_bound_bars() -> None:
     """``add_bounds`` puts each condition's U and L into the study, L <= U <= every MTS
     there, and the VMPE figure gains an "achievable optimum" and a "lower bound" group."""
-    from cuetune.ocp.study import add_bounds
     from cuetune.report.figures import LOWER_BOUND_LABEL, OPTIMUM_LABEL, plot_metric_bars
-    from cuetune.study import run_study
+    from cuetune.study import add_bounds, run_study
 
     rec = _rigid_body_record(duration_s=4.0, rate_hz=25.0)
     result = run_study([rec], [BASE], PLATFORM, record_labels=["rigid"])

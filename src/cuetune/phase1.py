@@ -26,8 +26,6 @@ an assumption with the structure of the Cooper-Harper-like fidelity scales used 
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 import math
 from collections.abc import Callable
@@ -40,9 +38,12 @@ import pandas as pd
 
 from .criteria.sinacori import sinacori
 from .errors import CuetuneError
-from .fileio import write_atomically, write_text_atomically
+from .fileio import write_text_atomically
 from .optimise import LADDER_TOLERANCE, ladder
 from .records import FlightRecord, _jsonable
+from .report import phase1 as report_phase1
+from .report.phase1 import Phase1Facts
+from .report.phase1 import table_cell as table_cell  # re-exported: cuetune.phase1.table_cell
 from .scenarios import ads33
 from .tuning import MotionTuningSet
 
@@ -204,115 +205,24 @@ def _json(results: list[TaskResult]) -> dict[str, Any]:
     }
 
 
+def _facts() -> Phase1Facts:
+    """What the report says about the ladders (the constants above)."""
+    return Phase1Facts(rungs=RUNGS, start_mts=START_MTS, platform=PLATFORM,
+                       ladder_tolerance=LADDER_TOLERANCE, bands=OMFR_BANDS,
+                       bands_source=OMFR_BANDS_SOURCE)
+
+
 def _figures(results: list[TaskResult], out: Path) -> dict[str, Path]:
-    from .report.figures import _figure
-    from .report.sinacori_chart import plot_sinacori
-
-    paths: dict[str, Path] = {}
-    for tr in results:
-        fig = plot_sinacori(tr.mts)
-        paths[f"sinacori-{tr.task}"] = _save(fig, out / f"sinacori-{tr.task}.png")
-        if tr.ratings is not None and len(tr.ratings):
-            fig = _figure(6.4, 4.0)
-            ax = fig.add_subplot(1, 1, 1)
-            x = np.arange(len(tr.mts))
-            unit = tr.table["objective_unit"].iloc[0]
-            ax.plot(x, tr.table["objective"], "o-", color="#1f77b4", label=f"VMPE [{unit}]")
-            ax.set_xticks(x, [m.name for m in tr.mts])
-            ax.set_ylabel(f"VMPE, mean RMSE of {', '.join(tr.record.meta['dominant_axes'])} "
-                          f"[{unit}]")
-            ax2 = ax.twinx()
-            for (lo, hi, lab), col in zip(OMFR_BANDS, ("#d9f0d3", "#fff2cc", "#f4cccc",
-                                                       "#d9d9d9"), strict=True):
-                ax2.axhspan(lo, hi, color=col, alpha=0.5, zorder=0, label=lab)
-            ax2.plot(x, tr.table["omfr_mean"], "s--", color="#d62728", label="OMFR (mean)")
-            ax2.set_ylim(OMFR_BANDS[-1][1], OMFR_BANDS[0][0])
-            ax2.set_ylabel("OMFR (Jones scale; bands assumed)")
-            ax.set_zorder(ax2.get_zorder() + 1)
-            ax.patch.set_visible(False)
-            ax.legend(loc="upper left", fontsize=8)
-            ax2.legend(loc="lower right", fontsize=7)
-            ax.set_title(f"{tr.task}: VMPE and OMFR per MTS (seed Fig. 11)")
-            paths[f"omfr-{tr.task}"] = _save(fig, out / f"omfr-{tr.task}.png")
-    return paths
-
-
-def _save(fig: Any, path: Path) -> Path:
-    # tight: the chart's long title would be cut at the figure's edge
-    return write_atomically(path, lambda tmp: fig.savefig(tmp, format="png", dpi=100,
-                                                          bbox_inches="tight"))
-
-
-def _img(path: Path) -> str:
-    return (f'<img alt="{html.escape(path.stem)}" style="max-width:100%" src="data:image/png;'
-            f'base64,{base64.b64encode(path.read_bytes()).decode()}">')
+    """The Phase I figures, drawn by :func:`cuetune.report.phase1.figures`."""
+    return report_phase1.figures(results, out, _facts())
 
 
 def _html(results: list[TaskResult], figs: dict[str, Path], phase2: str | None) -> str:
-    """The stand-alone Phase I report: :func:`section_html` in a page of its own."""
-    link = ""
-    if phase2:
-        link = (f"<p>Phase II (deck landing ladder): <a href='{html.escape(phase2)}'>report</a>"
-                ".</p>")
-    return ("<!doctype html><html><head><meta charset='utf-8'><title>cuetune Phase I</title>"
-            "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-"
-            "collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
-            "td:first-child,th:first-child{text-align:left}</style></head><body>"
-            + link + section_html(results, figs) + "</body></html>")
-
-
-def table_cell(value: object) -> str:
-    """One HTML table cell: a float to 4 significant digits (``-0.0`` as ``0``), else text."""
-    if isinstance(value, float):
-        return f"<td>{value + 0.0:.4g}</td>"  # + 0.0 turns -0.0 into 0.0
-    return f"<td>{html.escape(str(value))}</td>"
+    """The stand-alone Phase I report (:func:`cuetune.report.phase1.page_html`)."""
+    return report_phase1.page_html(results, figs, phase2, _facts())
 
 
 def section_html(results: list[TaskResult], figs: dict[str, Path]) -> str:
-    """The Phase I results as an HTML fragment (figures embedded), for a page or a report."""
-    e = html.escape
-    parts = [
-        "<h1>Phase I (pre-validation): dominant-axis ladders on the land-based tasks</h1>",
-        f"<p>Each task flown by the scenario pilot on JSBSim's AH-1S; a ladder of {RUNGS} MTSs "
-        f"from <code>{e(START_MTS)}</code> that moves only the channels of the task's dominant "
-        f"axes (<code>cuetune ladder --free dominant --axes dominant</code>); the VMPE of a "
-        f"task is the mean RMSE of its dominant axes (seed Eqns 10, 11), its rungs within "
-        f"{LADDER_TOLERANCE:g} of a step of evenly spaced targets. Platform "
-        f"<code>{PLATFORM}</code>.</p>",
-    ]
-    for tr in results:
-        ts = tr.record.meta["task_standard"]
-        verdict = ("desired" if ts["desired_met"] else "adequate" if ts["adequate_met"]
-                   else "NOT adequate")
-        parts.append(f"<h2>{e(tr.task)}</h2><p>{e(ts['standard'])}: <b>{verdict}</b> "
-                     f"performance (limits: {e(ts['source_note'])}). Dominant axes: "
-                     f"{e(', '.join(tr.record.meta['dominant_axes']))}.</p><table><tr>"
-                     "<th>measure</th><th>value</th><th>unit</th><th>desired</th>"
-                     "<th>adequate</th></tr>")
-        for k, m in ts["measures"].items():
-            v = "never" if m["value"] is None else f"{m['value']:.2f}"
-            parts.append(f"<tr><td>{e(k)}</td><td>{v}</td><td>{e(m['unit'])}</td>"
-                         f"<td>{m['desired']:g}</td><td>{m['adequate']:g}</td></tr>")
-        parts.append("</table>")
-        unit = tr.table["objective_unit"].iloc[0]
-        cols = ["name", "objective", "spacing_error", "vmpe_nrmse_percent",
-                "worst_limit_use_percent"] + [c for c in tr.table.columns
-                                              if c.startswith("sinacori_") and c.split("_")[1]
-                                              in tr.record.meta["dominant_axes"]]
-        if "omfr_mean" in tr.table:
-            cols.append("omfr_mean")
-        heads = {"objective": f"VMPE [{unit}]", "spacing_error": "spacing error [step]",
-                 "vmpe_nrmse_percent": "VMPE_NRMSE [%]",
-                 "worst_limit_use_percent": "worst limit use [%]", "omfr_mean": "OMFR"}
-        parts.append("<table><tr>" + "".join(f"<th>{e(heads.get(c, c))}</th>" for c in cols)
-                     + "</tr>")
-        for _, row in tr.table.iterrows():
-            parts.append("<tr>" + "".join(table_cell(row[c]) for c in cols) + "</tr>")
-        parts.append("</table>")
-        parts.append(f"<p>The rungs on the Sinacori chart (seed Fig. 10): only "
-                     f"{e(', '.join(tr.record.meta['dominant_axes']))} move.</p>")
-        for key in (f"sinacori-{tr.task}", f"omfr-{tr.task}"):
-            if key in figs:
-                parts.append(f"<p>{_img(figs[key])}</p>")
-    parts.append(f"<p>OMFR bands: {e(OMFR_BANDS_SOURCE)}.</p>")
-    return "\n".join(parts)
+    """The Phase I results as an HTML fragment (figures embedded), for a page or a report:
+    :func:`cuetune.report.phase1.section_html` with this module's ladder facts."""
+    return report_phase1.section_html(results, figs, _facts())

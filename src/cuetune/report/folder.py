@@ -133,7 +133,7 @@ def run_study_cli(study_toml: Path | None, records: list[str], mts: list[str], p
     ``record_options`` and ``warn``), assesses it and writes the folder with
     :func:`write_study`; ``command_line`` goes into the report. ``bound``: also compute each
     condition's achievable optimum and certified lower bound of the VMPE
-    (:func:`cuetune.ocp.study.add_bounds`) for the VMPE figure.
+    (:func:`cuetune.study.add_bounds`) for the VMPE figure.
 
     Returns
     -------
@@ -150,7 +150,7 @@ def run_study_cli(study_toml: Path | None, records: list[str], mts: list[str], p
                       record_options=record_options, warn=warn)
     result = spec.run(progress)
     if bound:
-        from ..ocp.study import add_bounds
+        from ..study import add_bounds
 
         add_bounds(result, warn=warn)
     write_study(result, out_dir, command_line=command_line)

@@ -52,6 +52,7 @@ record hashes, ratings files) and :mod:`~cuetune.study.bounds` (``U`` and ``L`` 
 condition). Every name is re-exported here: ``from cuetune.study import X`` works as before.
 """
 
+from .bounds import add_bounds
 from .inputs import check_ratings, record_sha256, slug
 from .result import Progress, StudyResult
 from .run import run_study, run_trial
@@ -69,6 +70,7 @@ __all__ = [
     "Progress",
     "StudyResult",
     "StudySpec",
+    "add_bounds",
     "check_ratings",
     "limit_status",
     "load_study",

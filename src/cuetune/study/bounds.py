@@ -1,5 +1,8 @@
 """``U`` and ``L`` in a study: each condition's achievable optimum and lower bound, for the
-report's VMPE bars."""
+report's VMPE bars.
+
+The study calls the bound (:func:`cuetune.ocp.bound`), never the other way round: the bound
+knows nothing of studies (docs/architecture.md, layers)."""
 
 from __future__ import annotations
 
@@ -8,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from ..study import StudyResult
-from .core import bound
+from ..ocp import bound
+from .result import StudyResult
 
 
 def add_bounds(result: StudyResult, warn: Callable[[str], None] | None = None,

@@ -12,10 +12,7 @@ import pandas as pd
 
 from ..assess import Assessment
 from ..errors import CuetuneError
-from ..metrics import (
-    AXES,
-    vmpe_kind,
-)
+from ..metrics import AXES, vmpe_kind
 from ..perception import Thresholds
 from ..platform import Platform
 from ..records import FlightRecord
@@ -54,7 +51,7 @@ class StudyResult:
         a trial's runs were each flown with one MTS.
     bounds : dict of condition to float
         The achievable optimum ``U``, VMPE [%], of each condition (:func:`cuetune.bound`),
-        when computed (:func:`cuetune.ocp.study.add_bounds`); the VMPE figure shows it as an
+        when computed (:func:`cuetune.study.add_bounds`); the VMPE figure shows it as an
         "achievable optimum" bar.
     lower_bounds : dict of condition to float
         The certified lower bound ``L``, VMPE [%], of each condition, likewise (a "lower
