@@ -126,20 +126,8 @@ def plot_omct(results_by_mts: Mapping[str, Mapping[str, OmctResult]],
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-    if not results_by_mts:
-        raise CuetuneError("omct plot: no results to plot")
-    if tests is None:
-        present = {t for res in results_by_mts.values() for t in res}
-        tests = [t for t in ALL_TESTS if t in present]
-    tests = list(check_tests(tests))
-    for name, res in results_by_mts.items():
-        missing = [t for t in tests if t not in res]
-        if missing:
-            raise CuetuneError(f"omct plot: MTS {name!r} has no result for {missing[0]!r}")
-
+    tests = _plotted_tests(results_by_mts, tests)
     n = len(tests)
     ncols = min(ncols or 5, n)
     nrows = math.ceil(n / ncols)
@@ -157,46 +145,96 @@ def plot_omct(results_by_mts: Mapping[str, Mapping[str, OmctResult]],
             _shade(ax_g, b.frequency_rad_s, b.gain_lower, b.gain_upper, "boundary")
             _shade(ax_p, b.frequency_rad_s, b.phase_lower_deg, b.phase_upper_deg, "boundary")
             any_boundary = True
-        for i, res in enumerate(results_by_mts.values()):
-            r = res[test]
-            col, mk = _COLOURS[i % len(_COLOURS)], _MARKERS[i % len(_MARKERS)]
-            ls = "-" if r.method == "analytic" else "--"
-            gain = np.where(r.gain > 0, r.gain, np.nan)  # log axis: no zeros
-            kw = dict(color=col, marker=mk, ms=4.5, lw=1.4, ls=ls, zorder=3)
-            ax_g.plot(r.frequency_rad_s, gain, **kw)
-            ax_p.plot(r.frequency_rad_s, r.phase_deg, **kw)
-            if np.any(r.limited):
-                any_limited = True
-                lim = np.asarray(r.limited, dtype=bool)
-                ring = dict(s=110, facecolors="none", edgecolors="k", lw=1.2, zorder=4)
-                ax_g.scatter(r.frequency_rad_s[lim], gain[lim], **ring)
-                ax_p.scatter(r.frequency_rad_s[lim], r.phase_deg[lim], **ring)
-        ax_g.set_xscale("log")
-        ax_g.set_yscale("log")
-        ax_g.set_title(_title(test), fontsize=10.5)
-        ax_g.set_ylabel("gain [-]")
-        ax_p.set_ylabel("phase [deg]")
-        ax_p.set_xlabel("frequency [rad/s]")
-        ax_g.tick_params(labelbottom=False)
-        for ax in (ax_g, ax_p):
-            ax.grid(True, which="major", color="0.82", lw=0.7)
-            ax.grid(True, which="minor", axis="x", color="0.93", lw=0.5)
-            ax.xaxis.set_major_locator(LogLocator(base=10.0))
-            ax.xaxis.set_major_formatter(FuncFormatter(_num))
-            ax.xaxis.set_minor_formatter(NullFormatter())
-        lo_p, hi_p = ax_p.get_ylim()
-        if hi_p - lo_p < 20.0:  # keep a flat phase readable rather than magnifying noise
-            mid = 0.5 * (lo_p + hi_p)
-            ax_p.set_ylim(mid - 10.0, mid + 10.0)
-        lo_g, hi_g = ax_g.get_ylim()
-        if hi_g / lo_g < 10.0:  # show at least one decade of gain
-            mid = math.sqrt(lo_g * hi_g)
-            ax_g.set_ylim(mid / math.sqrt(10.0), mid * math.sqrt(10.0))
-        lo_g, hi_g = ax_g.get_ylim()
-        ax_g.yaxis.set_major_formatter(FuncFormatter(_num))
-        # under three decades the major ticks alone leave the axis almost unnumbered
-        ax_g.yaxis.set_minor_formatter(
-            FuncFormatter(_minor_num) if hi_g / lo_g < 1000.0 else NullFormatter())
+        any_limited |= _plot_test(ax_g, ax_p, results_by_mts, test)
+        _format_panel(ax_g, ax_p, test)
+
+    handles = _legend_handles(results_by_mts, any_limited, any_boundary)
+    fig.legend(handles=handles, loc="outside lower center",
+               ncols=min(len(handles), 4 if ncols >= 4 else 2),
+               frameon=False, fontsize=10, title="Motion Tuning Set", title_fontsize=10)
+    sep = ": " if ncols >= 4 else "\n"
+    fig.suptitle(f"Objective Motion Cueing Test (ICAO 9625 Att. F){sep}simulator response at "
+                 "the pilot's head per aircraft input", fontsize=12)
+    return fig
+
+
+def _plotted_tests(results_by_mts: Mapping[str, Mapping[str, OmctResult]],
+                   tests: Sequence[str] | None) -> list[str]:
+    """The tests to plot (default every test in the results, in :data:`ALL_TESTS` order),
+    checked: known, and in every MTS's results."""
+    if not results_by_mts:
+        raise CuetuneError("omct plot: no results to plot")
+    if tests is None:
+        present = {t for res in results_by_mts.values() for t in res}
+        tests = [t for t in ALL_TESTS if t in present]
+    tests = list(check_tests(tests))
+    for name, res in results_by_mts.items():
+        missing = [t for t in tests if t not in res]
+        if missing:
+            raise CuetuneError(f"omct plot: MTS {name!r} has no result for {missing[0]!r}")
+    return tests
+
+
+def _plot_test(ax_g: Any, ax_p: Any, results_by_mts: Mapping[str, Mapping[str, OmctResult]],
+               test: str) -> bool:
+    """Each MTS's gain and phase of one test (solid analytic, dashed simulated), the
+    frequencies where a limiter acted ringed; returns whether a limiter acted."""
+    any_limited = False
+    for i, res in enumerate(results_by_mts.values()):
+        r = res[test]
+        col, mk = _COLOURS[i % len(_COLOURS)], _MARKERS[i % len(_MARKERS)]
+        ls = "-" if r.method == "analytic" else "--"
+        gain = np.where(r.gain > 0, r.gain, np.nan)  # log axis: no zeros
+        kw = dict(color=col, marker=mk, ms=4.5, lw=1.4, ls=ls, zorder=3)
+        ax_g.plot(r.frequency_rad_s, gain, **kw)
+        ax_p.plot(r.frequency_rad_s, r.phase_deg, **kw)
+        if np.any(r.limited):
+            any_limited = True
+            lim = np.asarray(r.limited, dtype=bool)
+            ring = dict(s=110, facecolors="none", edgecolors="k", lw=1.2, zorder=4)
+            ax_g.scatter(r.frequency_rad_s[lim], gain[lim], **ring)
+            ax_p.scatter(r.frequency_rad_s[lim], r.phase_deg[lim], **ring)
+    return any_limited
+
+
+def _format_panel(ax_g: Any, ax_p: Any, test: str) -> None:
+    """Log axes, labels, grids and ticks of one test's gain and phase panels; at least one
+    decade of gain and 20 deg of phase shown."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax_g.set_xscale("log")
+    ax_g.set_yscale("log")
+    ax_g.set_title(_title(test), fontsize=10.5)
+    ax_g.set_ylabel("gain [-]")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [rad/s]")
+    ax_g.tick_params(labelbottom=False)
+    for ax in (ax_g, ax_p):
+        ax.grid(True, which="major", color="0.82", lw=0.7)
+        ax.grid(True, which="minor", axis="x", color="0.93", lw=0.5)
+        ax.xaxis.set_major_locator(LogLocator(base=10.0))
+        ax.xaxis.set_major_formatter(FuncFormatter(_num))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    lo_p, hi_p = ax_p.get_ylim()
+    if hi_p - lo_p < 20.0:  # keep a flat phase readable rather than magnifying noise
+        mid = 0.5 * (lo_p + hi_p)
+        ax_p.set_ylim(mid - 10.0, mid + 10.0)
+    lo_g, hi_g = ax_g.get_ylim()
+    if hi_g / lo_g < 10.0:  # show at least one decade of gain
+        mid = math.sqrt(lo_g * hi_g)
+        ax_g.set_ylim(mid / math.sqrt(10.0), mid * math.sqrt(10.0))
+    lo_g, hi_g = ax_g.get_ylim()
+    ax_g.yaxis.set_major_formatter(FuncFormatter(_num))
+    # under three decades the major ticks alone leave the axis almost unnumbered
+    ax_g.yaxis.set_minor_formatter(
+        FuncFormatter(_minor_num) if hi_g / lo_g < 1000.0 else NullFormatter())
+
+
+def _legend_handles(results_by_mts: Mapping[str, Mapping[str, OmctResult]],
+                    any_limited: bool, any_boundary: bool) -> list[Any]:
+    """The legend: one entry per MTS (with its method), then the limiter ring and the
+    boundary when drawn."""
+    from matplotlib.lines import Line2D
 
     handles = []
     for i, (name, res) in enumerate(results_by_mts.items()):
@@ -213,13 +251,7 @@ def plot_omct(results_by_mts: Mapping[str, Mapping[str, OmctResult]],
 
         handles.append(Patch(facecolor="0.88", edgecolor="0.45", ls="--",
                              label="boundary (user file)"))
-    fig.legend(handles=handles, loc="outside lower center",
-               ncols=min(len(handles), 4 if ncols >= 4 else 2),
-               frameon=False, fontsize=10, title="Motion Tuning Set", title_fontsize=10)
-    sep = ": " if ncols >= 4 else "\n"
-    fig.suptitle(f"Objective Motion Cueing Test (ICAO 9625 Att. F){sep}simulator response at "
-                 "the pilot's head per aircraft input", fontsize=12)
-    return fig
+    return handles
 
 
 # ----- the `cuetune omct` command --------------------------------------------------------------

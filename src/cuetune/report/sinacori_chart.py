@@ -11,7 +11,7 @@ pyplot, so it neither needs a display nor changes the caller's backend.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -174,9 +174,6 @@ def plot_sinacori(mts_list: Sequence[MotionTuningSet | str | Path],
     .. [2] Schroeder, J. A., "Helicopter Flight Simulation Motion Platform Requirements,"
        NASA/TP-1999-208766, NASA Ames Research Center, 1999.
     """
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
     crit = get_criterion(criterion, regions_file)
     mtss = [load_mts(m) for m in mts_list]
     if not mtss:
@@ -196,72 +193,103 @@ def plot_sinacori(mts_list: Sequence[MotionTuningSet | str | Path],
 
     colours = [_COLOURS[i % len(_COLOURS)] for i in range(len(mtss))]
     markers = [_MARKERS[i % len(_MARKERS)] for i in range(len(mtss))]
-    # one x and y range for all region panels, so that panels compare at a glance
+    ranges = _chart_ranges(points)
+    drawn: list[tuple[Any, list[Any]]] = []
+    for idx, (ax, ch) in enumerate(zip(axes, channels, strict=False)):
+        xr, yr = _format_panel(ax, ch, idx, crit, ranges, own_figure)
+        drawn.append((ax, _plot_points(ax, ch, points, colours, markers, xr, yr)))
+    _fit_markers(fig, drawn)
+    if own_figure:
+        _legends(fig, crit, mtss, colours, markers)
+    return fig
+
+
+def _chart_ranges(points: Sequence[Mapping[str, Any]]) -> tuple[float, float, float, float]:
+    """One x and y range for all region panels, so that panels compare at a glance, and one
+    for the tilt panels: ``(xmax, ymax, tmin, tmax)`` (deg, -, deg, rad per f/g)."""
     xmax = max(100.0, *(p[a].phase_deg + 20.0 for p in points for a in AXES))
     ymax = max(1.1, *(p[a].gain + 0.06 for p in points for a in AXES))
     tmin = min(-90.0, *(p[t].phase_deg - 20.0 for p in points for t in TILT))
-    drawn: list[tuple[Any, list[Any]]] = []
     tmax = max(1.1, *(p[t].gain + 0.06 for p in points for t in TILT))
+    return xmax, ymax, tmin, tmax
 
-    for idx, (ax, ch) in enumerate(zip(axes, channels, strict=False)):
-        is_tilt = ch in TILT
-        if is_tilt:
-            ax.set_facecolor("0.96")
-            ax.set_xlim(tmin, 0.0)
-            ax.set_ylim(0.0, tmax)
-            if ch == TILT[-1] or not own_figure:
-                ax.set_xlabel("Phase at 1 rad/s [deg]")
-            ax.set_ylabel("Tilt gain at 1 rad/s [rad per f/g]")
-            ax.text(0.03, 0.04, "low-pass (phase: a lag < 0):\nno fidelity region",
-                    transform=ax.transAxes,
-                    fontsize=8, color="0.35")
+
+def _format_panel(ax: Any, ch: str, idx: int, crit: SinacoriCriterion,
+                  ranges: tuple[float, float, float, float],
+                  own_figure: bool) -> tuple[tuple[float, float], tuple[float, float]]:
+    """One channel's panel: the regions shaded (a tilt panel has none), limits, labels, title
+    and grid; returns its x and y ranges."""
+    xmax, ymax, tmin, tmax = ranges
+    is_tilt = ch in TILT
+    if is_tilt:
+        ax.set_facecolor("0.96")
+        ax.set_xlim(tmin, 0.0)
+        ax.set_ylim(0.0, tmax)
+        if ch == TILT[-1] or not own_figure:
+            ax.set_xlabel("Phase at 1 rad/s [deg]")
+        ax.set_ylabel("Tilt gain at 1 rad/s [rad per f/g]")
+        ax.text(0.03, 0.04, "low-pass (phase: a lag < 0):\nno fidelity region",
+                transform=ax.transAxes,
+                fontsize=8, color="0.35")
+    else:
+        _shade_regions(ax, crit, xmax, ymax, ch)
+        ax.set_xlim(0.0, xmax)
+        ax.set_ylim(0.0, ymax)
+        # in our own grid, label only the outer panels (the ranges are shared)
+        if idx >= 3 or not own_figure:
+            ax.set_xlabel("Phase distortion at 1 rad/s [deg]")
+        if idx % 3 == 0 or not own_figure:
+            ax.set_ylabel("Gain at 1 rad/s [-]")
+    own = not is_tilt and channel_kind(ch) in crit.by_kind
+    ax.set_title(_TITLES[ch] + (f" ({channel_kind(ch)} regions)" if own else ""),
+                 fontsize=11)
+    ax.grid(True, color="0.6", linewidth=0.4, alpha=0.6)
+    xr = (tmin, 0.0) if is_tilt else (0.0, xmax)
+    yr = (0.0, tmax if is_tilt else ymax)
+    return xr, yr
+
+
+def _plot_points(ax: Any, ch: str, points: Sequence[Mapping[str, Any]], colours: list[str],
+                 markers: list[str], xr: tuple[float, float],
+                 yr: tuple[float, float]) -> list[Any]:
+    """Each MTS's marker on one channel's panel; returns the marker artists."""
+    is_tilt = ch in TILT
+    # every marker at its true (phase, gain); coinciding ones concentric, largest first
+    sizes = coincident_sizes([(pts[ch].phase_deg, pts[ch].gain) for pts in points], xr, yr)
+    arts = []
+    for j, (pts, col, mk, size) in enumerate(zip(points, colours, markers, sizes,
+                                                 strict=True)):
+        p = pts[ch]
+        if is_tilt:  # open markers: no region applies; thick edges nest as rings
+            style = dict(markeredgecolor=col, markeredgewidth=1.8, markerfacecolor="none")
         else:
-            _shade_regions(ax, crit, xmax, ymax, ch)
-            ax.set_xlim(0.0, xmax)
-            ax.set_ylim(0.0, ymax)
-            # in our own grid, label only the outer panels (the ranges are shared)
-            if idx >= 3 or not own_figure:
-                ax.set_xlabel("Phase distortion at 1 rad/s [deg]")
-            if idx % 3 == 0 or not own_figure:
-                ax.set_ylabel("Gain at 1 rad/s [-]")
-        own = not is_tilt and channel_kind(ch) in crit.by_kind
-        ax.set_title(_TITLES[ch] + (f" ({channel_kind(ch)} regions)" if own else ""),
-                     fontsize=11)
-        ax.grid(True, color="0.6", linewidth=0.4, alpha=0.6)
-        xr = (tmin, 0.0) if is_tilt else (0.0, xmax)
-        yr = (0.0, tmax if is_tilt else ymax)
-        # every marker at its true (phase, gain); coinciding ones concentric, largest first
-        sizes = coincident_sizes([(pts[ch].phase_deg, pts[ch].gain) for pts in points], xr, yr)
-        arts = []
-        for j, (pts, col, mk, size) in enumerate(zip(points, colours, markers, sizes,
-                                                     strict=True)):
-            p = pts[ch]
-            if is_tilt:  # open markers: no region applies; thick edges nest as rings
-                style = dict(markeredgecolor=col, markeredgewidth=1.8, markerfacecolor="none")
-            else:
-                style = dict(markeredgecolor="k", markeredgewidth=0.9, markerfacecolor=col)
-            arts += ax.plot(p.phase_deg, p.gain, linestyle="none", marker=mk, markersize=size,
-                            zorder=3 + 0.01 * j, **style)
-        drawn.append((ax, arts))
-    _fit_markers(fig, drawn)
+            style = dict(markeredgecolor="k", markeredgewidth=0.9, markerfacecolor=col)
+        arts += ax.plot(p.phase_deg, p.gain, linestyle="none", marker=mk, markersize=size,
+                        zorder=3 + 0.01 * j, **style)
+    return arts
 
-    if own_figure:
-        regions = [Patch(facecolor=_REGION_STYLE[r][0], edgecolor="0.45",
-                         label=_REGION_STYLE[r][1]) for r in ("high", "medium", "low")]
-        regions.append(Line2D([], [], linestyle="none", marker="o", markersize=8,
-                              markerfacecolor="none", markeredgecolor="0.3",
-                              label="open marker: tilt channel (no region)"))
-        # the criterion is the regions legend's title: a suptitle would collide with it
-        fig.legend(handles=regions, loc="outside upper center", ncols=len(regions),
-                   frameon=False, fontsize=10, title_fontsize=12,
-                   title=f"{crit.title}: washout gain and phase at 1 rad/s (region boundaries "
-                         "approximate, digitised from the published figure)")
-        sets = [Line2D([], [], linestyle="none", marker=mk, markersize=9, markerfacecolor=col,
-                       markeredgecolor="k", label=m.name)
-                for m, col, mk in zip(mtss, colours, markers, strict=True)]
-        fig.legend(handles=sets, loc="outside lower center", ncols=min(len(sets), 5),
-                   frameon=False, fontsize=10, title="Motion Tuning Set", title_fontsize=10)
-    return fig
+
+def _legends(fig: Any, crit: SinacoriCriterion, mtss: Sequence[MotionTuningSet],
+             colours: list[str], markers: list[str]) -> None:
+    """The regions' legend (titled with the criterion) above, the MTSs' legend below."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    regions = [Patch(facecolor=_REGION_STYLE[r][0], edgecolor="0.45",
+                     label=_REGION_STYLE[r][1]) for r in ("high", "medium", "low")]
+    regions.append(Line2D([], [], linestyle="none", marker="o", markersize=8,
+                          markerfacecolor="none", markeredgecolor="0.3",
+                          label="open marker: tilt channel (no region)"))
+    # the criterion is the regions legend's title: a suptitle would collide with it
+    fig.legend(handles=regions, loc="outside upper center", ncols=len(regions),
+               frameon=False, fontsize=10, title_fontsize=12,
+               title=f"{crit.title}: washout gain and phase at 1 rad/s (region boundaries "
+                     "approximate, digitised from the published figure)")
+    sets = [Line2D([], [], linestyle="none", marker=mk, markersize=9, markerfacecolor=col,
+                   markeredgecolor="k", label=m.name)
+            for m, col, mk in zip(mtss, colours, markers, strict=True)]
+    fig.legend(handles=sets, loc="outside lower center", ncols=min(len(sets), 5),
+               frameon=False, fontsize=10, title="Motion Tuning Set", title_fontsize=10)
 
 
 # ----- the `cuetune sinacori` command ----------------------------------------------------------
