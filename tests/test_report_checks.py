@@ -50,7 +50,9 @@ def _imports(path: Path) -> set[str]:
 
 
 def test_study_does_not_import_the_report():
-    for mod in ("study.py", "trial.py"):
+    study = sorted(str(p.relative_to(SRC)) for p in (SRC / "study").glob("*.py"))
+    assert "study/spec.py" in study  # the study package's modules, each checked
+    for mod in (*study, "trial.py"):
         bad = [m for m in _imports(SRC / mod) if m.startswith("cuetune.report")]
         assert not bad, (mod, bad)
     # and at run time: importing and running a study loads no report module or matplotlib
