@@ -12,7 +12,8 @@ reposition, Pirouette):
    Ratings (OMFR, Fig. 11) with the bands of the rating scale (:data:`OMFR_BANDS`).
 
 Everything goes to ``out_dir/phase1/``: ``records/``, ``mts/<task>/``, ``phase1.json``,
-figures (PNG) and ``report.html`` (self-contained).
+figures (PNG) and ``report.html`` (self-contained), drawn and built by
+:mod:`cuetune.report.phase1` (this module computes).
 
 Ratings: a CSV with ``condition,mts,rating,scale`` (as for ``cuetune study``), ``condition`` a
 task name (``superslide``, ``lateral-reposition``, ``pirouette``), ``mts`` a rung name
