@@ -133,16 +133,13 @@ def optimise(
     _check_out(history, (".csv",), "--history")
     _check_out(json_out, (".json",), "--json")
     if family != "cwa":
-        from ._mda import optimise_family, refuse_cwa_only
+        from ._mda import refuse_cwa_only
 
         refuse_cwa_only(family, free=free, bounds=bounds, validate=validate,
                         calibrate=calibrate, limit_quantile=limit_quantile,
                         method=method != "de", objective=objective != "vmpe")
-        recs, _, _ = training_and_validation(records, train, None, ropts)
-        # one family evaluation runs whole records: the CWA's default budget would take hours
-        fam_budget = FAMILY_DEFAULT_BUDGET if budget == 20000 else budget
-        optimise_family(recs, family, mts, platform, fam_budget, seed, _axes(axes),
-                        robust, margin, out, history, name, json_out)
+        _optimise_family(records, train, ropts, family, mts, platform, budget, seed, axes,
+                         robust, margin, out, history, name, json_out)
         return
     bnds = load_bounds(bounds) if bounds else None
     recs, vals, cals = training_and_validation(records, train, validate, ropts, calibrate)
@@ -163,26 +160,63 @@ def optimise(
         _interrupted_exit(f"{exc}; nothing written")
     best_value = result.history["best_objective"].iloc[-1]
     if not result.interrupted:
-        _print_before_after(result)
-        prob = result.problem
-        console.print(f"{result.evaluations} evaluations in {result.seconds:.1f} s; best "
-                      f"{objective} = {prob.objective_key} over {', '.join(prob.axes)} "
-                      f"({robust} over records): {best_value:.4g} {prob.objective_unit}",
-                      highlight=False)
-        print_bounds(result.bounds_table())
-    best, shown, calibrations = result.best, [result.start, result.best], []
-    if cals:
-        calibrations = calibrate_sets([best], cals, result.problem.platform, margin)
-        print_calibration(calibrations)
-        best = calibrations[0].mts
-        # the tuned optimum, renamed, beside the calibrated one that is written
-        shown = [result.start, best,
-                 result.best.with_tuned({}, name=f"{best.name} (uncalibrated)")]
+        _print_search_summary(result, objective, robust, best_value)
+    best, shown, calibrations = _calibrated(result, cals, margin)
     val = validate_sets(shown, recs, vals or None, result.problem)
     if not result.interrupted:
         print_validation(val, margin)
     if json_out:
         write_json(json_out, optimise_payload(result, val, calibrations))
+    _write_best(best, out, history, result)
+    if result.interrupted:
+        where = f"written to {out}" if out else "printed above"
+        _interrupted_exit(
+            f"interrupted after {result.evaluations} evaluations in {result.seconds:.1f} s: "
+            f"best MTS within the limits so far ({objective} {best_value:.4g}) {where}"
+            + (f", history so far to {history}" if history else ""))
+
+
+def _optimise_family(records: list[Path] | None, train: list[str] | None, ropts: Any,
+                     family: str, mts: str, platform: str, budget: int, seed: int,
+                     axes: str | None, robust: str, margin: float, out: Path | None,
+                     history: Path | None, name: str | None, json_out: Path | None) -> None:
+    """``optimise --family``: CMA-ES over a motion drive family's parameters (cli._mda)."""
+    from ._mda import optimise_family
+
+    recs, _, _ = training_and_validation(records, train, None, ropts)
+    # one family evaluation runs whole records: the CWA's default budget would take hours
+    fam_budget = FAMILY_DEFAULT_BUDGET if budget == 20000 else budget
+    optimise_family(recs, family, mts, platform, fam_budget, seed, _axes(axes), robust,
+                    margin, out, history, name, json_out)
+
+
+def _print_search_summary(result: Any, objective: str, robust: str, best_value: float
+                          ) -> None:
+    """Before/after per record, the search's cost and best value, the bounds table."""
+    _print_before_after(result)
+    prob = result.problem
+    console.print(f"{result.evaluations} evaluations in {result.seconds:.1f} s; best "
+                  f"{objective} = {prob.objective_key} over {', '.join(prob.axes)} "
+                  f"({robust} over records): {best_value:.4g} {prob.objective_unit}",
+                  highlight=False)
+    print_bounds(result.bounds_table())
+
+
+def _calibrated(result: Any, cals: list[Any], margin: float
+                ) -> tuple[Any, list[Any], list[Any]]:
+    """The MTS to write, the MTSs to validate and the calibrations (none without flights):
+    with calibration flights the calibrated optimum, shown beside the tuned one renamed."""
+    if not cals:
+        return result.best, [result.start, result.best], []
+    calibrations = calibrate_sets([result.best], cals, result.problem.platform, margin)
+    print_calibration(calibrations)
+    best = calibrations[0].mts
+    return best, [result.start, best, result.best.with_tuned(
+        {}, name=f"{best.name} (uncalibrated)")], calibrations
+
+
+def _write_best(best: Any, out: Path | None, history: Path | None, result: Any) -> None:
+    """The best MTS to ``out`` (else printed) and the history CSV, atomically."""
     if out:
         best.save(out)
         if not result.interrupted:
@@ -197,12 +231,6 @@ def optimise(
         if not result.interrupted:
             console.print(f"history written to {escape(str(history))}", highlight=False,
                           soft_wrap=True)
-    if result.interrupted:
-        where = f"written to {out}" if out else "printed above"
-        _interrupted_exit(
-            f"interrupted after {result.evaluations} evaluations in {result.seconds:.1f} s: "
-            f"best MTS within the limits so far ({objective} {best_value:.4g}) {where}"
-            + (f", history so far to {history}" if history else ""))
 
 
 @app.command()
