@@ -275,6 +275,8 @@ def test_write_files_and_replace_study_folder(tmp_path, small_result, fast_figur
     csv = pd.read_csv(out / "metrics.csv")
     js = json.loads((out / "metrics.json").read_text())
     assert len(csv) == len(js["rows"]) == 4
+    from importlib import metadata
+    assert js["versions"]["numba"] == metadata.version("numba")  # what computed the numbers
     for row, jrow in zip(csv.to_dict("records"), js["rows"], strict=True):
         assert row["vmpe_nrmse_percent"] == pytest.approx(jrow["vmpe_nrmse_percent"], rel=1e-9)
         assert bool(row["within_limits"]) == jrow["within_limits"]

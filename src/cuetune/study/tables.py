@@ -12,6 +12,7 @@ import pandas as pd
 from .. import __version__
 from ..assess import RMSE_UNITS, Assessment
 from ..metrics import AXES, DOFS, KINDS, NEAR_LIMIT_PERCENT, finite_or_none, vmpe_kind
+from ..provenance import versions
 from ..records import _jsonable
 from ..trial import RATING_BANDS, RATING_SCALES, Run, control_ranges, station_keeping
 from .result import StudyResult
@@ -159,6 +160,7 @@ def metrics_json(result: StudyResult) -> dict[str, Any]:
     return {
         "study": result.name,
         "cuetune_version": __version__,
+        "versions": versions(),
         "created": result.created,
         "platform": result.platform.name,
         "axes_in_vmpe": list(result.axes),
