@@ -82,7 +82,14 @@ def test_the_lock_covers_cuetune_and_its_test_extra_transitively() -> None:
 
 
 def test_results_name_the_locked_versions() -> None:
+    from physics_util import multisine_record
+
+    from cuetune.assess import assess
+
     pins, got = _pins(), versions()
     assert set(RESULT_PACKAGES) <= set(got)
     for name in RESULT_PACKAGES:
         assert got[name] == pins[_canonical(name)], name
+    # an assessment's JSON (assess --json) carries them
+    d = assess(multisine_record(3.0), signals=False).to_dict()
+    assert d["versions"] == got

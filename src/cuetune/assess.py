@@ -38,6 +38,7 @@ from .metrics import (
 )
 from .perception import CANAL, OTOLITH, Thresholds
 from .platform import Platform, load_platform
+from .provenance import versions
 from .records import FlightRecord, _jsonable
 from .tuning import MotionTuningSet, load_mts
 
@@ -292,6 +293,7 @@ class Assessment:
             "actuators": actuators,
             "within_limits": self.within_limits,
             "notes": list(self.notes),
+            "versions": versions(),
         }
 
     def save_json(self, path: str | Path) -> Path:
