@@ -16,14 +16,15 @@ Python entry points::
     b.optimum_vmpe_nrmse_percent, b.lower_bound_value, b.within_limits
 """
 
-from .assess import Assessment, assess
-from .errors import CuetuneError
-from .ocp import BoundResult, bound
-from .platform import Platform, load_platform
-from .records import FlightRecord, load_record
-from .tuning import MotionTuningSet, load_mts
-
+# first: the modules below read it (provenance, campaign hashes, reports)
 __version__ = "0.2.0"
+
+from .assess import Assessment, assess  # noqa: E402
+from .errors import CuetuneError  # noqa: E402
+from .ocp import BoundResult, bound  # noqa: E402
+from .platform import Platform, load_platform  # noqa: E402
+from .records import FlightRecord, load_record  # noqa: E402
+from .tuning import MotionTuningSet, load_mts  # noqa: E402
 
 __all__ = [
     "Assessment",
