@@ -52,7 +52,17 @@ from scipy import sparse
 
 from .. import kernel as K
 from ..metrics import AXES, finite_or_none
-from .problem import CHUNK, ConicProblem, objective_weights
+from .problem import (
+    Banded,
+    ConicProblem,
+    Rows,
+    chunks_of,
+    filter_rows,
+    objective_cones,
+    objective_weights,
+    perception_block,
+    row_block,
+)
 from .solve import solve
 
 #: the spline part of a trajectory may accelerate up to this multiple of the envelope's
@@ -153,6 +163,57 @@ class LowerBound:
                 for k, v in self.__dict__.items()}
 
 
+def _relaxation_layout(idx: np.ndarray, n: int) -> tuple[list[int], int, int, int]:
+    """Offsets of each axis's block (``[u, s0, s1]``, ``+ [a, v, x̃]`` when translational),
+    of ``t`` and ``τ``, and the number of variables."""
+    offs, o = [], 0
+    for j in idx:
+        offs.append(o)
+        o += (6 if j < 3 else 3) * n
+    o_t = o
+    o_tau = o_t + idx.size
+    return offs, o_t, o_tau, o_tau + idx.size * len(chunks_of(n))
+
+
+def _box_rows(rows: Rows, pieces: list[tuple[int, sparse.spmatrix]], n: int, lo: float,
+              hi: float) -> int:
+    """Non-negative rows ``lo ≤ M x ≤ hi`` per sample (a side beyond :data:`DROP_ABOVE` left
+    out); returns the number of rows."""
+    m = row_block(pieces, n, rows.n_var)
+    count = 0
+    if hi < DROP_ABOVE:
+        rows.add_matrix(m, hi)
+        count += n
+    if lo > -DROP_ABOVE:
+        rows.add_matrix(-m, -lo)
+        count += n
+    return count
+
+
+def _boxes(rows: Rows, prep: K.Prepared, idx: np.ndarray, offs: list[int],
+           bnd: dict[str, np.ndarray]) -> int:
+    """The envelope boxes of ``a, v, x̃`` and of ``d = f − a`` per translational axis, of the
+    body rate per rotational axis (module docstring); returns the number of rows."""
+    n, dt, env = prep.n, prep.dt, prep.envelope
+    eye = sparse.identity(n, format="csr")
+    count = 0
+    for a_i, j in enumerate(idx):
+        ou = offs[a_i]
+        if j < 3:
+            oa, ov, ox = ou + 3 * n, ou + 4 * n, ou + 5 * n
+            (x_lo, x_hi), (v_lo, v_hi), (a_lo, a_hi) = env[j]
+            sigma = SIGMA_ACCEL_FACTOR * max(abs(a_lo), abs(a_hi)) * dt * dt / 12.0
+            count += _box_rows(rows, [(oa, eye)], n, a_lo, a_hi)
+            count += _box_rows(rows, [(ov, eye)], n, v_lo, v_hi)
+            count += _box_rows(rows, [(ox, eye)], n, x_lo - sigma, x_hi + sigma)
+            count += _box_rows(rows, [(ou, eye), (oa, -eye)], n, bnd["d_lo"][j],
+                               bnd["d_hi"][j])
+        else:
+            w = bnd["omega"][j - 3]
+            count += _box_rows(rows, [(ou, eye)], n, -w, w)
+    return count
+
+
 def assemble_relaxation(prep: K.Prepared, axes: Sequence[str] | None = None,
                         objective: str = "vmpe") -> ConicProblem:
     """The relaxation of the module docstring as a :class:`ConicProblem`.
@@ -164,120 +225,35 @@ def assemble_relaxation(prep: K.Prepared, axes: Sequence[str] | None = None,
     """
     n, dt = prep.n, prep.dt
     idx, w_err, w_obj = objective_weights(prep, axes, objective)
-    na = idx.size
-    env = prep.envelope
-    bnd = stimulus_bounds(env, prep.r_z, prep.g)
-    chunks = [(r0, min(r0 + CHUNK, n)) for r0 in range(0, n, CHUNK)]
-    n_chunk = len(chunks)
-    # variable offsets: per axis [u, s0, s1] (+ [a, v, xt] when translational)
-    offs, o = [], 0
-    for j in idx:
-        offs.append(o)
-        o += (6 if j < 3 else 3) * n
-    o_t = o
-    o_tau = o_t + na
-    n_var = o_tau + na * n_chunk
-    rows_a: list[sparse.csr_matrix] = []
-    rows_b: list[np.ndarray] = []
-    cones: list[tuple[str, int]] = []
-    eye = sparse.identity(n, format="csr")
-    shift = sparse.diags(np.ones(n - 1), -1, shape=(n, n), format="csr")
-    eye_after0 = sparse.diags(np.r_[0.0, np.ones(n - 1)], format="csr")
-    first = sparse.csr_matrix(([1.0], ([0], [0])), shape=(n, n))
-    diff = (eye - shift)[1:]          # x[n] - x[n-1], n >= 1
-    avg = 0.5 * dt * (eye + shift)[1:]  # dt (x[n] + x[n-1]) / 2
-
-    def block(pieces: list[tuple[int, sparse.spmatrix]], rows: int) -> sparse.csr_matrix:
-        data, r, c = [], [], []
-        for off, mat in pieces:
-            coo = sparse.coo_matrix(mat)
-            data.append(coo.data)
-            r.append(coo.row)
-            c.append(coo.col + off)
-        return sparse.csr_matrix((np.concatenate(data), (np.concatenate(r), np.concatenate(c))),
-                                 shape=(rows, n_var))
-
+    bnd = stimulus_bounds(prep.envelope, prep.r_z, prep.g)
+    offs, o_t, o_tau, n_var = _relaxation_layout(idx, n)
+    rows = Rows(n_var)
+    ops = Banded.build(n)
+    diff = (ops.eye - ops.shift)[1:]          # x[n] - x[n-1], n >= 1
+    avg = 0.5 * dt * (ops.eye + ops.shift)[1:]  # dt (x[n] + x[n-1]) / 2
     # ---- zero cone: filter recursions; trapezoidal kinematics of the translational DOFs
-    pc = prep.perc_coef
     for a_i, j in enumerate(idx):
-        a00, a01, a10, a11, b0, b1 = pc[(0 if j < 3 else 1) * K.P_BLK:][:6]
-        gss = pc[(0 if j < 3 else 1) * K.P_BLK + 9]
         ou, os0 = offs[a_i], offs[a_i] + n
-        os1 = os0 + n
-        rows_a.append(block([(os0, eye - a00 * shift), (os1, -a01 * shift),
-                             (ou, -b0 * (shift + eye_after0) - gss * first)], n))
-        rows_a.append(block([(os0, -a10 * shift), (os1, eye - a11 * shift),
-                             (ou, -b1 * (shift + eye_after0))], n))
-        rows_b += [np.zeros(n), np.zeros(n)]
-        cones.append(("zero", 2 * n))
+        filter_rows(rows, perception_block(prep, j), ou, os0, ops)
+        rows.cones.append(("zero", 2 * n))
         if j < 3:
-            oa, ov, ox = os1 + n, os1 + 2 * n, os1 + 3 * n
-            rows_a.append(block([(ov, diff), (oa, -avg)], n - 1))
-            rows_a.append(block([(ox, diff), (ov, -avg)], n - 1))
-            rows_b += [np.zeros(n - 1), np.zeros(n - 1)]
-            cones.append(("zero", 2 * (n - 1)))
-
+            oa, ov, ox = os0 + 2 * n, os0 + 3 * n, os0 + 4 * n
+            rows.add([(ov, diff), (oa, -avg)], n - 1, 0.0)
+            rows.add([(ox, diff), (ov, -avg)], n - 1, 0.0)
+            rows.cones.append(("zero", 2 * (n - 1)))
     # ---- non-negative cone: boxes (a limit above DROP_ABOVE is left out)
-    n_nonneg = 0
-
-    def box(pieces: list[tuple[int, sparse.spmatrix]], lo: float, hi: float) -> None:
-        nonlocal n_nonneg
-        m = block(pieces, n)
-        if hi < DROP_ABOVE:
-            rows_a.append(m)
-            rows_b.append(np.full(n, hi))
-            n_nonneg += n
-        if lo > -DROP_ABOVE:
-            rows_a.append(-m)
-            rows_b.append(np.full(n, -lo))
-            n_nonneg += n
-
-    for a_i, j in enumerate(idx):
-        ou = offs[a_i]
-        if j < 3:
-            oa, ov, ox = ou + 3 * n, ou + 4 * n, ou + 5 * n
-            (x_lo, x_hi), (v_lo, v_hi), (a_lo, a_hi) = env[j]
-            sigma = SIGMA_ACCEL_FACTOR * max(abs(a_lo), abs(a_hi)) * dt * dt / 12.0
-            box([(oa, eye)], a_lo, a_hi)
-            box([(ov, eye)], v_lo, v_hi)
-            box([(ox, eye)], x_lo - sigma, x_hi + sigma)
-            box([(ou, eye), (oa, -eye)], bnd["d_lo"][j], bnd["d_hi"][j])
-        else:
-            w = bnd["omega"][j - 3]
-            box([(ou, eye)], -w, w)
+    n_nonneg = _boxes(rows, prep, idx, offs, bnd)
     if n_nonneg:
-        cones.append(("nonneg", n_nonneg))
-
+        rows.cones.append(("nonneg", n_nonneg))
     # ---- second-order cones: the objective, exactly as in problem.assemble
-    for a_i, j in enumerate(idx):
-        c0, c1, d = pc[(0 if j < 3 else 1) * K.P_BLK:][6:9]
-        ou, os0 = offs[a_i], offs[a_i] + n
-        w = w_err[a_i]
-        tau0 = o_tau + a_i * n_chunk
-        for k, (r0, r1) in enumerate(chunks):
-            m = r1 - r0
-            sub = eye[r0:r1]
-            head = sparse.csr_matrix(([-1.0], ([0], [tau0 + k])), shape=(1, n_var))
-            body = block([(os0, -w * c0 * sub), (os0 + n, -w * c1 * sub),
-                          (ou, -w * d * sub)], m)
-            rows_a += [head, body]
-            rows_b += [np.zeros(1), -w * prep.perceived[r0:r1, j]]
-            cones.append(("soc", m + 1))
-        top = sparse.csr_matrix((np.r_[-1.0, -np.ones(n_chunk)],
-                                 (np.arange(n_chunk + 1),
-                                  np.r_[o_t + a_i, tau0 + np.arange(n_chunk)])),
-                                shape=(n_chunk + 1, n_var))
-        rows_a.append(top)
-        rows_b.append(np.zeros(n_chunk + 1))
-        cones.append(("soc", n_chunk + 1))
-    A = sparse.vstack(rows_a, format="csc")
-    A.eliminate_zeros()
+    objective_cones(rows, prep, idx, w_err, offs, [o + n for o in offs], o_t, o_tau)
+    A, b = rows.matrix()
     q = np.zeros(n_var)
     q[o_t:o_tau] = w_obj
     layout = {"axes": slice(0, o_t), "t": slice(o_t, o_tau), "tau": slice(o_tau, n_var)}
-    return ConicProblem(P=sparse.csc_matrix((n_var, n_var)), q=q, A=A,
-                        b=np.concatenate(rows_b), cones=cones, layout=layout, axes=idx,
-                        scale=w_obj, info={"offsets": offs, "bounds": bnd})
+    return ConicProblem(P=sparse.csc_matrix((n_var, n_var)), q=q, A=A, b=b, cones=rows.cones,
+                        layout=layout, axes=idx, scale=w_obj,
+                        info={"offsets": offs, "bounds": bnd})
 
 
 #: relative duality gap asked of Clarabel for ``L``

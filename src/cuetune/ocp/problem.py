@@ -262,6 +262,228 @@ _Q_SOURCE = ([(d, 2) for d in range(3)] + [(3 + d, 0) for d in range(3)]
              + [(3 + d, 1) for d in range(3)] + [(3 + d, 2) for d in range(3)])
 
 
+def row_block(pieces: Sequence[tuple[int, sparse.spmatrix]], rows: int, n_var: int
+              ) -> sparse.csr_matrix:
+    """``rows`` constraint rows over ``n_var`` variables, each ``(column offset, matrix)`` piece
+    placed at its offset, zero elsewhere (duplicate entries add up)."""
+    data, r, c = [], [], []
+    for off, mat in pieces:
+        coo = sparse.coo_matrix(mat)
+        data.append(coo.data)
+        r.append(coo.row)
+        c.append(coo.col + off)
+    if not data:
+        return sparse.csr_matrix((rows, n_var))
+    return sparse.csr_matrix((np.concatenate(data), (np.concatenate(r), np.concatenate(c))),
+                             shape=(rows, n_var))
+
+
+@dataclass
+class Rows:
+    """Constraint rows collected in the order of their cones: the blocks of ``A``, of ``b``,
+    and the cones ``(kind, rows)``, over ``n_var`` variables."""
+
+    n_var: int
+    a: list[sparse.csr_matrix] = field(default_factory=list)
+    b: list[np.ndarray] = field(default_factory=list)
+    cones: list[tuple[str, int]] = field(default_factory=list)
+
+    def add(self, pieces: Sequence[tuple[int, sparse.spmatrix]], rows: int,
+            rhs: np.ndarray | float) -> sparse.csr_matrix:
+        """Append ``rows`` rows ``b - A x`` (``A`` from :func:`row_block`); returns the block."""
+        block = row_block(pieces, rows, self.n_var)
+        self.add_matrix(block, rhs)
+        return block
+
+    def add_matrix(self, block: sparse.spmatrix, rhs: np.ndarray | float) -> None:
+        """Append an assembled block of rows and its right-hand side."""
+        self.a.append(block)
+        self.b.append(np.broadcast_to(np.asarray(rhs, dtype=float), (block.shape[0],)).copy())
+
+    def matrix(self) -> tuple[sparse.csc_matrix, np.ndarray]:
+        """``A`` (CSC, explicit zeros removed) and ``b``."""
+        A = sparse.vstack(self.a, format="csc")
+        A.eliminate_zeros()
+        return A, np.concatenate(self.b)
+
+
+@dataclass(frozen=True)
+class Banded:
+    """The sparse operators of the Tustin recursions over ``n`` samples."""
+
+    eye: sparse.csr_matrix
+    shift: sparse.csr_matrix       # x[n-1] at row n (zero at row 0)
+    eye_after0: sparse.csr_matrix  # identity but for row 0
+    first: sparse.csr_matrix       # row 0, column 0
+
+    @classmethod
+    def build(cls, n: int) -> Banded:
+        return cls(eye=sparse.identity(n, format="csr"),
+                   shift=sparse.diags(np.ones(n - 1), -1, shape=(n, n), format="csr"),
+                   eye_after0=sparse.diags(np.r_[0.0, np.ones(n - 1)], format="csr"),
+                   first=sparse.csr_matrix(([1.0], ([0], [0])), shape=(n, n)))
+
+
+def chunks_of(n: int) -> list[tuple[int, int]]:
+    """The record's samples cut into chunks of :data:`CHUNK`: ``[(first, end), ...]``."""
+    return [(r0, min(r0 + CHUNK, n)) for r0 in range(0, n, CHUNK)]
+
+
+def perception_block(prep: K.Prepared, axis: int) -> np.ndarray:
+    """The kernel's otolith (``axis < 3``) or canal coefficients (``K.P_BLK`` values)."""
+    return prep.perc_coef[(0 if axis < 3 else 1) * K.P_BLK:][:K.P_BLK]
+
+
+def filter_rows(rows: Rows, coef: np.ndarray, o_u: int, o_s0: int, ops: Banded) -> None:
+    """Zero-cone rows of one axis's vestibular filter as the kernel steps it (Tustin, steady
+    start): ``x[n] = A_d x[n-1] + B_d (u[n-1] + u[n])``, ``x[0] = g_ss u[0]`` on its first
+    state; ``u`` at column ``o_u``, the two states at ``o_s0`` and ``o_s0 + n``."""
+    a00, a01, a10, a11, b0, b1 = coef[:6]
+    gss = coef[9]
+    n = ops.eye.shape[0]
+    e, s = ops.eye, ops.shift
+    rows.add([(o_s0, e - a00 * s), (o_s0 + n, -a01 * s),
+              (o_u, -b0 * (s + ops.eye_after0) - gss * ops.first)], n, 0.0)
+    rows.add([(o_s0, -a10 * s), (o_s0 + n, e - a11 * s), (o_u, -b1 * (s + ops.eye_after0))],
+             n, 0.0)
+
+
+def objective_cones(rows: Rows, prep: K.Prepared, idx: np.ndarray, w_err: np.ndarray,
+                    o_u: Sequence[int], o_s0: Sequence[int], o_t: int, o_tau: int) -> None:
+    """Second-order cones ``t_a ≥ w_a ‖y_a - p_a‖₂`` of each objective axis ``a``.
+
+    Nested over chunks of the record (``‖e‖ ≤ t  ⇔  ‖e_k‖ ≤ τ_k`` for each chunk ``k`` and
+    ``‖τ‖ ≤ t``) so that no cone couples the whole record: one long cone becomes dense rows in
+    the factorisation. ``y = c₀ s₀ + c₁ s₁ + d u`` is the filter's output (Eqns 6, 7).
+    """
+    n = prep.n
+    chunks = chunks_of(n)
+    n_chunk = len(chunks)
+    eye = sparse.identity(n, format="csr")
+    for a_i, j in enumerate(idx):
+        c0, c1, d = perception_block(prep, j)[6:9]
+        w = w_err[a_i]
+        tau0 = o_tau + a_i * n_chunk
+        for k, (r0, r1) in enumerate(chunks):
+            m = r1 - r0
+            sub = eye[r0:r1]
+            rows.add_matrix(sparse.csr_matrix(([-1.0], ([0], [tau0 + k])),
+                                              shape=(1, rows.n_var)), 0.0)
+            rows.add([(o_s0[a_i], -w * c0 * sub), (o_s0[a_i] + n, -w * c1 * sub),
+                      (o_u[a_i], -w * d * sub)], m, -w * prep.perceived[r0:r1, j])
+            rows.cones.append(("soc", m + 1))
+        rows.add_matrix(sparse.csr_matrix(
+            (np.r_[-1.0, -np.ones(n_chunk)],
+             (np.arange(n_chunk + 1), np.r_[o_t + a_i, tau0 + np.arange(n_chunk)])),
+            shape=(n_chunk + 1, rows.n_var)), 0.0)
+        rows.cones.append(("soc", n_chunk + 1))
+
+
+def _layout(n_coef: int, n_axes: int, n: int) -> tuple[dict[str, slice], int]:
+    """Variable blocks of :func:`assemble` (module docstring) and their total size."""
+    o_stim = n_coef
+    o_state = o_stim + n_axes * n
+    o_t = o_state + 2 * n_axes * n
+    o_tau = o_t + n_axes
+    n_var = o_tau + n_axes * len(chunks_of(n))
+    return ({"coef": slice(0, n_coef), "stim": slice(o_stim, o_state),
+             "state": slice(o_state, o_t), "t": slice(o_t, o_tau), "tau": slice(o_tau, n_var)},
+            n_var)
+
+
+def _stimulus_rows(rows: Rows, prep: K.Prepared, grid: Grid, reference: np.ndarray,
+                   base: Trajectory | None, idx: np.ndarray, o_stim: int,
+                   s_free: list[sparse.csr_matrix]) -> None:
+    """Zero-cone rows ``u = h(q̄) + J (q - q̄)`` of the head stimulus (Eqns 4, 5), per axis.
+
+    With ``q = q_base + S c`` the constant is ``h(q̄) - J S c̄`` (``c̄`` the reference).
+    """
+    n, f = prep.n, grid.n_free
+    h0, jac = stimulus_jacobian(grid.trajectory(reference, base), prep)
+    q_ref = _q_columns(grid.trajectory(reference))
+    for a_i, j in enumerate(idx):
+        per_dof: dict[int, sparse.spmatrix] = {}
+        for i, (dof, order) in enumerate(_Q_SOURCE):
+            col = jac[:, j, i]
+            if not np.any(np.abs(col) > 1e-12):
+                continue
+            term = sparse.diags(col) @ s_free[order]
+            per_dof[dof] = per_dof[dof] + term if dof in per_dof else term
+        pieces = [(dof * f, -mat) for dof, mat in per_dof.items()]
+        pieces.append((o_stim + a_i * n, sparse.identity(n)))
+        rows.add(pieces, n, h0[:, j] - np.einsum("ni,ni->n", jac[:, j, :], q_ref))
+    rows.cones.append(("zero", idx.size * n))
+
+
+def _envelope_rows(rows: Rows, prep: K.Prepared, grid: Grid, base: Trajectory | None,
+                   env_scale: np.ndarray, keep: float) -> int:
+    """Non-negative rows: each DOF's displacement, velocity and acceleration (start plus
+    correction) inside its envelope limit (capped at :data:`LIMIT_CAP`) times ``env_scale``
+    and ``keep`` at the check times; returns the number of rows."""
+    f, ci = grid.n_free, grid.check_index
+    base_check = None if base is None else (base.pose[ci], base.rate[ci], base.accel[ci])
+    count = 0
+    for order in range(3):
+        m = (grid.check[order] @ grid.ends).tocsr()
+        mc = m.shape[0]
+        for dof in range(6):
+            cap = LIMIT_CAP[dof >= 3][order]
+            lo, hi = np.clip(prep.envelope[dof, order], -cap, cap) * env_scale[dof, order] * keep
+            off = 0.0 if base_check is None else base_check[order][:, dof]
+            rows.add([(dof * f, m)], mc, hi - off + np.zeros(mc))
+            rows.add([(dof * f, -m)], mc, off - lo + np.zeros(mc))
+            count += 2 * mc
+    return count
+
+
+def _stroke_rows(rows: Rows, platform: Platform, grid: Grid, reference: np.ndarray,
+                 base: Trajectory | None, leg_margin: np.ndarray, keep: float) -> int:
+    """Non-negative rows: each actuator's length, linearised about the reference
+    (``l ≈ l̄ + ∂l/∂pose · Δpose``), inside ``keep`` of its stroke from neutral (travel capped
+    at :data:`LEG_TRAVEL_CAP_M`) less ``leg_margin``, at the check times; returns the count."""
+    f = grid.n_free
+    chk0 = grid.check[0]
+    corr_ref = chk0 @ reference.T
+    pose_ref = corr_ref if base is None else base.pose[grid.check_index] + corr_ref
+    l_ref, l_jac = leg_jacobian(pose_ref, platform)
+    l_const = l_ref - np.einsum("mld,md->ml", l_jac, corr_ref)
+    m0 = (chk0 @ grid.ends).tocsr()
+    mc = m0.shape[0]
+    hexa = platform.hexapod
+    l_hi = np.minimum(hexa.leg_max_m, hexa.leg_neutral_m + LEG_TRAVEL_CAP_M)
+    l_lo = np.maximum(hexa.leg_min_m, hexa.leg_neutral_m - LEG_TRAVEL_CAP_M)
+    l_hi = hexa.leg_neutral_m + keep * (l_hi - hexa.leg_neutral_m)
+    l_lo = hexa.leg_neutral_m - keep * (hexa.leg_neutral_m - l_lo)
+    for leg in range(6):
+        upper = rows.add([(dof * f, sparse.diags(l_jac[:, leg, dof]) @ m0) for dof in range(6)],
+                         mc, l_hi[leg] - leg_margin[leg] - l_const[:, leg])
+        rows.add_matrix(-upper, l_const[:, leg] - l_lo[leg] - leg_margin[leg])
+    return 12 * mc
+
+
+def _proximal(grid: Grid, reference: np.ndarray, s_free: list[sparse.csr_matrix],
+              proximal: float, n: int, n_var: int) -> tuple[sparse.csc_matrix, np.ndarray]:
+    """``P`` (upper triangle) and the linear term of ``½ (ρ/N) ‖S₂ (z − z_ref)‖²``.
+
+    The correction's change of acceleration at the samples, per DOF. Among equally good
+    corrections it picks the gentlest (no gratuitous motion of a DOF outside the objective, no
+    cancelling pair of large motions), where the linearisation holds; the value reported is
+    re-simulated whatever the term, so it only steers the search.
+    """
+    nc = 6 * grid.n_free
+    z_ref = np.stack([np.asarray(
+        sparse.linalg.lsqr(grid.ends, reference[d], atol=1e-14, btol=1e-14)[0])
+        for d in range(6)]) if grid.ends.shape[0] != grid.ends.shape[1] else reference
+    s2 = s_free[2]
+    p_blk = (proximal / n) * (s2.T @ s2)
+    p_coef = sparse.block_diag([p_blk] * 6, format="csc")
+    q = np.zeros(n_var)
+    q[:nc] = -(p_coef @ z_ref.ravel())
+    p_full = sparse.block_diag([p_coef, sparse.csc_matrix((n_var - nc, n_var - nc))],
+                               format="csc")
+    return sparse.triu(p_full, format="csc"), q
+
+
 def assemble(prep: K.Prepared, platform: Platform, grid: Grid, reference: np.ndarray,
              axes: Sequence[str] | None = None, objective: str = "vmpe",
              env_scale: np.ndarray | None = None,
@@ -284,173 +506,33 @@ def assemble(prep: K.Prepared, platform: Platform, grid: Grid, reference: np.nda
         limit times ``1 - margin``, each stroke from neutral towards either end likewise
     proximal : weight ``ρ`` of ``½ (ρ/N) ‖S₂ (z − z_ref)‖²``, the mean square change of the
         correction's acceleration at the samples (objective units per (m/s²)² or
-        (rad/s²)²; 0: none)
+        (rad/s²)²; 0: none), see :func:`_proximal`
     """
     n = prep.n
-    f = grid.n_free
-    nc = 6 * f
     env_scale = np.ones((6, 3)) if env_scale is None else np.asarray(env_scale, dtype=float)
     leg_margin = np.zeros(6) if leg_margin_m is None else np.asarray(leg_margin_m, dtype=float)
     idx, w_err, w_obj = objective_weights(prep, axes, objective)
     na = idx.size
-    # variable layout
-    o_stim = nc
-    o_state = o_stim + na * n
-    o_t = o_state + 2 * na * n
-    chunks = [(r0, min(r0 + CHUNK, n)) for r0 in range(0, n, CHUNK)]
-    n_chunk = len(chunks)
-    o_tau = o_t + na
-    n_var = o_tau + na * n_chunk
-    layout = {"coef": slice(0, nc), "stim": slice(o_stim, o_state),
-              "state": slice(o_state, o_t), "t": slice(o_t, o_tau),
-              "tau": slice(o_tau, n_var)}
-
-    def cols(blocks: list[tuple[int, sparse.spmatrix]], rows: int) -> sparse.csr_matrix:
-        """A row block with the given (column offset, matrix) pieces, zero elsewhere."""
-        pieces = []
-        for off, mat in blocks:
-            coo = sparse.coo_matrix(mat)
-            pieces.append((coo.data, coo.row, coo.col + off))
-        if not pieces:
-            return sparse.csr_matrix((rows, n_var))
-        data = np.concatenate([p[0] for p in pieces])
-        r = np.concatenate([p[1] for p in pieces])
-        c = np.concatenate([p[2] for p in pieces])
-        return sparse.csr_matrix((data, (r, c)), shape=(rows, n_var))
-
-    s_free = [(m @ grid.ends).tocsr() for m in grid.samples]
-    ref_traj = grid.trajectory(reference, base)
-    h0, jac = stimulus_jacobian(ref_traj, prep)
-    # u = h(q_ref) + J (q - q_ref) with q = q_base + S c: the constant is h0 - J S c_ref
-    q_ref = _q_columns(grid.trajectory(reference))
+    layout, n_var = _layout(6 * grid.n_free, na, n)
+    o_stim, o_state = layout["stim"].start, layout["state"].start
     keep = 1.0 - float(margin)
-    ci = grid.check_index
-    base_check = (None if base is None else
-                  (base.pose[ci], base.rate[ci], base.accel[ci]))
-
-    a_rows: list[sparse.csr_matrix] = []
-    b_rows: list[np.ndarray] = []
-    cones: list[tuple[str, int]] = []
-
-    # ---- zero cone 1: the linearised head stimulus on each objective axis
+    s_free = [(m @ grid.ends).tocsr() for m in grid.samples]
+    rows = Rows(n_var)
+    _stimulus_rows(rows, prep, grid, reference, base, idx, o_stim, s_free)
+    ops = Banded.build(n)
+    o_u = [o_stim + a_i * n for a_i in range(na)]
+    o_s0 = [o_state + 2 * a_i * n for a_i in range(na)]
     for a_i, j in enumerate(idx):
-        pieces: list[tuple[int, sparse.spmatrix]] = []
-        per_dof: dict[int, sparse.spmatrix] = {}
-        for i, (dof, order) in enumerate(_Q_SOURCE):
-            col = jac[:, j, i]
-            if not np.any(np.abs(col) > 1e-12):
-                continue
-            term = sparse.diags(col) @ s_free[order]
-            per_dof[dof] = per_dof[dof] + term if dof in per_dof else term
-        for dof, mat in per_dof.items():
-            pieces.append((dof * f, -mat))
-        pieces.append((o_stim + a_i * n, sparse.identity(n)))
-        a_rows.append(cols(pieces, n))
-        b_rows.append(h0[:, j] - np.einsum("ni,ni->n", jac[:, j, :], q_ref))
-    cones.append(("zero", na * n))
-
-    # ---- zero cone 2: the vestibular filter recursion (Tustin, steady start)
-    pc = prep.perc_coef
-    eye = sparse.identity(n, format="csr")
-    shift = sparse.diags(np.ones(n - 1), -1, shape=(n, n), format="csr")
-    eye_after0 = sparse.diags(np.r_[0.0, np.ones(n - 1)], format="csr")
-    first = sparse.csr_matrix(([1.0], ([0], [0])), shape=(n, n))
-    blocks = []
-    for a_i, j in enumerate(idx):
-        a00, a01, a10, a11, b0, b1, c0, c1, d, gss = pc[(0 if j < 3 else 1) * K.P_BLK:][:K.P_BLK]
-        blocks.append((c0, c1, d))
-        os0 = o_state + 2 * a_i * n
-        os1 = os0 + n
-        ou = o_stim + a_i * n
-        a_rows.append(cols([(os0, eye - a00 * shift), (os1, -a01 * shift),
-                            (ou, -b0 * (shift + eye_after0) - gss * first)], n))
-        a_rows.append(cols([(os0, -a10 * shift), (os1, eye - a11 * shift),
-                            (ou, -b1 * (shift + eye_after0))], n))
-        b_rows += [np.zeros(n), np.zeros(n)]
-    cones.append(("zero", 2 * na * n))
-
-    # ---- non-negative cone: envelope and stroke at the check times
-    env = prep.envelope
-    n_nonneg = 0
-    for order in range(3):
-        m = (grid.check[order] @ grid.ends).tocsr()
-        mc = m.shape[0]
-        for dof in range(6):
-            cap = LIMIT_CAP[dof >= 3][order]
-            lo, hi = np.clip(env[dof, order], -cap, cap) * env_scale[dof, order] * keep
-            off = 0.0 if base_check is None else base_check[order][:, dof]
-            a_rows.append(cols([(dof * f, m)], mc))
-            b_rows.append(hi - off + np.zeros(mc))
-            a_rows.append(cols([(dof * f, -m)], mc))
-            b_rows.append(off - lo + np.zeros(mc))
-            n_nonneg += 2 * mc
-    chk0 = grid.check[0]
-    corr_ref = chk0 @ reference.T
-    pose_ref = corr_ref if base_check is None else base_check[0] + corr_ref
-    l_ref, l_jac = leg_jacobian(pose_ref, platform)
-    l_const = l_ref - np.einsum("mld,md->ml", l_jac, corr_ref)
-    m0 = (chk0 @ grid.ends).tocsr()
-    mc = m0.shape[0]
-    hexa = platform.hexapod
-    l_hi = np.minimum(hexa.leg_max_m, hexa.leg_neutral_m + LEG_TRAVEL_CAP_M)
-    l_lo = np.maximum(hexa.leg_min_m, hexa.leg_neutral_m - LEG_TRAVEL_CAP_M)
-    l_hi = hexa.leg_neutral_m + keep * (l_hi - hexa.leg_neutral_m)
-    l_lo = hexa.leg_neutral_m - keep * (hexa.leg_neutral_m - l_lo)
-    for leg in range(6):
-        pieces = [(dof * f, sparse.diags(l_jac[:, leg, dof]) @ m0) for dof in range(6)]
-        upper = cols(pieces, mc)
-        a_rows.append(upper)
-        b_rows.append(l_hi[leg] - leg_margin[leg] - l_const[:, leg])
-        a_rows.append(-upper)
-        b_rows.append(l_const[:, leg] - l_lo[leg] - leg_margin[leg])
-        n_nonneg += 2 * mc
-    cones.append(("nonneg", n_nonneg))
-
-    # ---- second-order cones: t_a >= w_a ||y_a - p_a||, nested over chunks of the record
-    # (||e|| <= t  <=>  ||e_k|| <= tau_k for each chunk k and ||tau|| <= t) so that no cone
-    # couples the whole record: one long cone becomes dense rows in the factorisation
-    for a_i, j in enumerate(idx):
-        c0, c1, d = blocks[a_i]
-        os0 = o_state + 2 * a_i * n
-        w = w_err[a_i]
-        tau0 = o_tau + a_i * n_chunk
-        for k, (r0, r1) in enumerate(chunks):
-            m = r1 - r0
-            sub = sparse.identity(n, format="csr")[r0:r1]
-            head = sparse.csr_matrix(([-1.0], ([0], [tau0 + k])), shape=(1, n_var))
-            body = cols([(os0, -w * c0 * sub), (os0 + n, -w * c1 * sub),
-                         (o_stim + a_i * n, -w * d * sub)], m)
-            a_rows += [head, body]
-            b_rows += [np.zeros(1), -w * prep.perceived[r0:r1, j]]
-            cones.append(("soc", m + 1))
-        top = sparse.csr_matrix((np.r_[-1.0, -np.ones(n_chunk)],
-                                 (np.arange(n_chunk + 1),
-                                  np.r_[o_t + a_i, tau0 + np.arange(n_chunk)])),
-                                shape=(n_chunk + 1, n_var))
-        a_rows.append(top)
-        b_rows.append(np.zeros(n_chunk + 1))
-        cones.append(("soc", n_chunk + 1))
-
-    A = sparse.vstack(a_rows, format="csc")
-    A.eliminate_zeros()
-    b = np.concatenate(b_rows)
-    q = np.zeros(n_var)
-    q[o_t:o_tau] = w_obj
-    # proximal term ½ (ρ/N) ‖S₂ (z − z_ref)‖²: the correction's change of acceleration at the
-    # samples, per DOF. Among equally good corrections it picks the gentlest (no gratuitous
-    # motion of a DOF outside the objective, no cancelling pair of large motions), where the
-    # linearisation holds; the value reported is re-simulated whatever the term, so it only
-    # steers the search
-    z_ref = np.stack([np.asarray(
-        sparse.linalg.lsqr(grid.ends, reference[d], atol=1e-14, btol=1e-14)[0])
-        for d in range(6)]) if grid.ends.shape[0] != grid.ends.shape[1] else reference
-    s2 = s_free[2]
-    p_blk = (proximal / n) * (s2.T @ s2)
-    p_coef = sparse.block_diag([p_blk] * 6, format="csc")
-    q[:nc] = -(p_coef @ z_ref.ravel())
-    p_full = sparse.block_diag([p_coef, sparse.csc_matrix((n_var - nc, n_var - nc))],
-                               format="csc")
-    return ConicProblem(P=sparse.triu(p_full, format="csc"), q=q, A=A, b=b, cones=cones,
-                        layout=layout, axes=idx, scale=w_obj,
+        filter_rows(rows, perception_block(prep, j), o_u[a_i], o_s0[a_i], ops)
+    rows.cones.append(("zero", 2 * na * n))
+    n_nonneg = _envelope_rows(rows, prep, grid, base, env_scale, keep)
+    n_nonneg += _stroke_rows(rows, platform, grid, reference, base, leg_margin, keep)
+    rows.cones.append(("nonneg", n_nonneg))
+    objective_cones(rows, prep, idx, w_err, o_u, o_s0, layout["t"].start, layout["tau"].start)
+    A, b = rows.matrix()
+    P, q = _proximal(grid, reference, s_free, proximal, n, n_var)
+    q[layout["t"]] = w_obj
+    return ConicProblem(P=P, q=q, A=A, b=b, cones=rows.cones, layout=layout, axes=idx,
+                        scale=w_obj,
                         info={"samples": n, "segments": grid.n_segments, "knot_interval_s":
                               grid.h, "axes": [AXES[i] for i in idx], "objective": objective})
