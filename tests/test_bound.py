@@ -328,6 +328,58 @@ def test_lower_bound_and_optimum_rise_as_the_platform_shrinks() -> None:
     assert ups[-1] < 0.05 and lows[-1] < 0.05
 
 
+def test_contraction_stop_predicts_the_rest_of_a_geometric_series() -> None:
+    """Gains 10 then 1 contract by 0.1: the further gain predicted is 1·0.1/0.9 = 1/9; the
+    rounds stop when that is at most ``stall`` of the 11 gained, not when the gains grow or
+    a round gained nothing before."""
+    from cuetune.ocp.core import _contraction_stop
+
+    assert not _contraction_stop([10.0, 1.0], 11.0, (1 / 9) / 11 * 0.999)
+    assert _contraction_stop([10.0, 1.0], 11.0, (1 / 9) / 11 * 1.001)
+    assert not _contraction_stop([1.0, 2.0], 3.0, 1.0)
+    assert not _contraction_stop([0.0, 1.0], 1.0, 1.0)
+    assert not _contraction_stop([1.0], 1.0, 1.0)
+    # the geometric series itself: after gains 10, 1 the rest 0.1 + 0.01 + ... is 1/9
+    assert sum(10.0 * 0.1 ** k for k in range(2, 60)) == pytest.approx(1 / 9)
+
+
+def test_line_search_takes_the_largest_step_inside_the_limits() -> None:
+    """Surge alone with a displacement limit: a step that overshoots the limit by 4 % is cut
+    back to the largest step inside it (found here independently on a fine grid of steps),
+    not to half of it, and that step is inside the limits and better than half a step."""
+    from cuetune.ocp.core import _line_search, _Search
+
+    x_lim = 0.1
+    surge = DofLimits(displacement=(-x_lim, x_lim), velocity=(-1.0, 1.0),
+                      acceleration=(-5.0, 5.0))
+    plat = _locked_platform({"surge": surge})
+    rec = _sine_record(0.5, 1.0, 4.0, 50.0)
+    prep = prepare_record(rec, plat)
+    grid = Grid.build(prep.n, prep.dt, 1, "free")
+    idx = np.array([0])
+    search = _Search(prep, plat, grid, Trajectory(*(np.zeros((prep.n, 6)),) * 3), ("surge",),
+                     idx, np.array([100.0]), "vmpe", 1.0)
+    # the correction: x ≈ -1.04 X sin(ωt) (spline coefficients the sinusoid at the knots),
+    # towards the copy of the aircraft's surge, -(A/ω²) sin(ωt), A/ω² ≈ 1.01 X
+    s0 = grid.samples[0].toarray()
+    coef = np.zeros((6, grid.n_segments + 3))
+    coef[0] = -1.04 * x_lim * np.sin(np.pi * prep.dt * (np.arange(grid.n_segments + 3) - 1))
+    ref = grid.zero()
+    best0 = search.evaluate(ref)
+    from cuetune.ocp.core import _Optimum
+
+    best = _Optimum(best0[0], ref, best0[1])
+    taken, v_full, j_full, new = _line_search(search, ref, coef, best, (0.0, 0.0))
+    assert not search.inside(j_full)
+    alphas = np.linspace(0.0, 1.0, 20001)
+    peak = np.max(np.abs(s0 @ coef[0]))
+    grid_best = alphas[alphas * peak <= x_lim][-1]  # envelope only: the strokes are far
+    assert grid_best == pytest.approx(1 / 1.04, abs=1e-3)
+    assert grid_best - 2.0 ** -10 - 1e-4 <= taken <= grid_best + 1e-4
+    assert new is not None and search.inside(new.judgement)
+    assert new.value < search.evaluate(0.5 * coef)[0] < best.value
+
+
 def _random_mtss(rng: np.random.Generator, count: int) -> list:
     """``count`` MTSs, tuned coefficients drawn uniformly inside the optimiser's default
     bounds (log-uniform for the frequencies)."""

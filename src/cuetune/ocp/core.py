@@ -27,13 +27,17 @@ Method of ``U`` (DESIGN.md §8: the problem as data, then the solver, then the f
    objective is the VMPE (Eqn 14) of the linearised chain, every limit at ``1 − margin``;
 3. :func:`cuetune.ocp.solve.solve` (Clarabel) solves it;
 4. the step is judged by the forward chain and the true IK (:func:`cuetune.ocp.chain.judge`),
-   with a backtracking line search (full, half, quarter, eighth step): a step is taken only
-   when the re-simulated trajectory is inside every limit at the margin and better than the
-   best so far, which therefore only improves;
+   with a line search (:func:`_line_search`): the full step; when it leaves a limit, the
+   largest step inside every limit (bisection between the reference, inside, and the full
+   step); then half, quarter, eighth steps. A step is taken only when the re-simulated
+   trajectory is inside every limit at the margin and better than the best so far, which
+   therefore only improves;
 5. rounds: re-linearise about the best trajectory; where the full step exceeded a limit, that
    limit is tightened by the overshoot for the next rounds; the rounds stop when a full step
-   was taken and the solver's optimum equals its re-simulated value within ``rtol``; if a limit
-   was tightened, a last round solves with every limit back at ``1 − margin``.
+   was taken and the solver's optimum equals its re-simulated value within ``rtol``, or when
+   the gains of the last two rounds contract so fast that the further gain they predict is at
+   most ``stall`` of the gain so far (:func:`_contraction_stop`); if a limit was tightened, a
+   last round solves with every limit back at ``1 − margin``.
 """
 
 from __future__ import annotations
@@ -63,8 +67,14 @@ from .lower import LowerBound, lower_bound
 from .problem import ConicProblem, Grid, assemble, objective_weights
 from .solve import Solution, solve
 
-#: steps of the line search along the solver's correction
+#: steps of the line search along the solver's correction (after the largest step inside
+#: the limits when the full step leaves one, :func:`_line_search`)
 LINE_SEARCH = (1.0, 0.5, 0.25, 0.125)
+#: bisection steps of the largest step inside the limits (to 2⁻¹⁰ of the full step)
+BISECTION_STEPS = 10
+#: the rounds stop when the further gain their contraction predicts is at most this fraction
+#: of the gain so far (:func:`_contraction_stop`)
+STALL = 1e-3
 #: weight of the proximal term of each round (:func:`cuetune.ocp.problem.assemble`)
 PROXIMAL = 1e-3
 #: duality gap (absolute and relative) of each round's solve: the re-simulated value is what
@@ -328,44 +338,121 @@ class _Optimum:
     solver_vmpe: float = float("nan")
 
 
+@dataclass
+class _Search:
+    """What :func:`optimum`'s rounds share: the record, the grid, the start, the judge."""
+
+    prep: K.Prepared
+    platform: Platform
+    grid: Grid
+    base: Trajectory
+    axes: tuple[str, ...]
+    idx: np.ndarray
+    scale: np.ndarray
+    objective: str
+    keep: float
+
+    def evaluate(self, coef: np.ndarray) -> tuple[float, Judgement]:
+        """The objective and judgement of ``base + spline(coef)`` by the true chain and IK."""
+        jd = judge(self.grid.trajectory(coef, self.base), self.prep, self.platform, self.axes)
+        return _objective_value(jd, self.idx, self.scale, self.objective), jd
+
+    def inside(self, jd: Judgement) -> bool:
+        """Inside every limit at ``keep`` (true IK)."""
+        return jd.worst_use <= self.keep + 1e-12
+
+
+def _largest_inside_step(search: _Search, ref: np.ndarray, coef: np.ndarray) -> float:
+    """The largest step ``α`` in ``(0, 1)`` (bisection, :data:`BISECTION_STEPS`) along
+    ``ref → coef`` whose trajectory is inside every limit at the margin, found between the
+    reference (inside) and the full step (outside); 0 if none was."""
+    lo, hi = 0.0, 1.0
+    for _ in range(BISECTION_STEPS):
+        mid = 0.5 * (lo + hi)
+        if search.inside(search.evaluate(ref + mid * (coef - ref))[1]):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _line_search(search: _Search, ref: np.ndarray, coef: np.ndarray, best: _Optimum | None,
+                 solver: tuple[float, float]
+                 ) -> tuple[float, float, Judgement, _Optimum | None]:
+    """Judge the step ``ref → coef``: the full step, then (when the full step leaves a limit
+    and the reference is inside) the largest step inside the limits, then halvings
+    (:data:`LINE_SEARCH`). The first inside every limit at the margin and better than
+    ``best`` is taken.
+
+    Returns the step taken (0: none), the full step's value and judgement, and the new best
+    (``None`` when no step was taken).
+    """
+    v_full, j_full = search.evaluate(coef)
+    steps = [1.0]
+    if not search.inside(j_full) and best is not None:
+        alpha = _largest_inside_step(search, ref, coef)
+        steps += [alpha] if alpha > 0.0 else []
+    steps += [a for a in LINE_SEARCH[1:] if a < steps[-1]]
+    for alpha in steps:
+        c = ref + alpha * (coef - ref)
+        val, jd = (v_full, j_full) if alpha == 1.0 else search.evaluate(c)
+        if search.inside(jd) and (best is None or val < best.value):
+            return alpha, v_full, j_full, _Optimum(val, c, jd, *solver)
+    return 0.0, v_full, j_full, None
+
+
+def _contraction_stop(gains: list[float], gained: float, stall: float) -> bool:
+    """Whether the rounds have stalled: the last two gains ``g₁, g₂`` of the best value
+    contract by ``ρ = g₂ / g₁ < 1`` and the further gain that contraction predicts,
+    ``g₂ ρ / (1 − ρ)`` (the rest of the geometric series), is at most ``stall`` times the
+    gain so far ``gained``."""
+    if len(gains) < 2 or gains[-2] <= 0.0:
+        return False
+    rho = gains[-1] / gains[-2]
+    return rho < 1.0 and gains[-1] * rho / (1.0 - rho) <= stall * gained
+
+
+def _fitted_start(search: _Search, notes: list[str]) -> tuple[float, Judgement]:
+    """The start's value and judgement; a start outside the limits at the margin (a platform
+    smaller than the MTS was tuned for) is first shrunk towards neutral until it fits, so
+    that ``U`` stays achievable (``search.base`` is replaced, a note says so)."""
+    v0, j0 = search.evaluate(search.grid.zero())
+    if not search.inside(j0):
+        alpha = _shrink_to_fit(search.base, search.prep, search.platform, search.axes,
+                               search.keep)
+        notes.append(f"the start trajectory uses {100 * j0.worst_use:.1f} % of a limit, more "
+                     f"than the {100 * search.keep:.0f} % allowed: U started from it shrunk "
+                     f"by {alpha:.4f} towards neutral and is not bounded by its VMPE")
+        search.base = search.base.scaled(alpha)
+        v0, j0 = search.evaluate(search.grid.zero())
+    return v0, j0
+
+
 def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
             axes: Sequence[str] | None = None, objective: str = "vmpe",
             margin: float = DEFAULT_MARGIN, knot_every: int = 1, ends: str = "free",
-            max_rounds: int = 4, rtol: float = 5e-3, threads: int = 0,
+            max_rounds: int = 4, rtol: float = 5e-3, stall: float = STALL, threads: int = 0,
             progress: Callable[[int, Round], None] | None = None
             ) -> tuple[_Optimum | None, list[Round], list[str], dict[str, int], Trajectory, float]:
     """``U``'s rounds from the trajectory ``base`` (see the module docstring).
+
+    ``stall``: the rounds stop when the further gain the last two rounds' contraction
+    predicts is at most this fraction of the gain so far (:func:`_contraction_stop`; 0: never).
 
     Returns the best (``None`` if neither ``base`` nor any step is inside the limits at the
     margin), the rounds, notes, the problem size, the trajectory of the best and the value of
     the start (after shrinking it to fit the limits, if it had to be).
     """
     idx, _, scale = objective_weights(prep, axes, objective)
-    axes_used = tuple(AXES[i] for i in idx)
-    keep = 1.0 - margin
-    grid = Grid.build(prep.n, prep.dt, knot_every, ends)
+    search = _Search(prep, platform, Grid.build(prep.n, prep.dt, knot_every, ends), base,
+                     tuple(AXES[i] for i in idx), idx, scale, objective, 1.0 - margin)
+    grid = search.grid
     locked = np.all(np.abs(prep.envelope) < LOCK_BELOW, axis=(1, 2))
-
-    def evaluate(coef: np.ndarray) -> tuple[float, Judgement]:
-        jd = judge(grid.trajectory(coef, base), prep, platform, axes_used)
-        return _objective_value(jd, idx, scale, objective), jd
-
-    def inside(jd: Judgement) -> bool:
-        return jd.worst_use <= keep + 1e-12
-
     notes: list[str] = []
-    v0, j0 = evaluate(grid.zero())
-    if not inside(j0):
-        # a start outside the limits (a platform smaller than the MTS was tuned for): start
-        # from it shrunk towards neutral until it fits, so that U stays achievable
-        alpha = _shrink_to_fit(base, prep, platform, axes_used, keep)
-        notes.append(f"the start trajectory uses {100 * j0.worst_use:.1f} % of a limit, more "
-                     f"than the {100 * keep:.0f} % allowed: U started from it shrunk by "
-                     f"{alpha:.4f} towards neutral and is not bounded by its VMPE")
-        base = base.scaled(alpha)
-        v0, j0 = evaluate(grid.zero())
-    best = _Optimum(v0, grid.zero(), j0) if inside(j0) else None
+    v0, j0 = _fitted_start(search, notes)
+    best = _Optimum(v0, grid.zero(), j0) if search.inside(j0) else None
     rounds: list[Round] = []
+    gains: list[float] = []
     size: dict[str, int] = {}
     env_scale, leg_margin = np.ones((6, 3)), np.zeros(6)
     tightened, relax = False, False
@@ -374,8 +461,8 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
         relax = relax or (tightened and r == max_rounds - 1)
         es, lm = (np.ones((6, 3)), np.zeros(6)) if relax else (env_scale, leg_margin)
         t0 = time.perf_counter()
-        prob = assemble(prep, platform, grid, ref, axes_used, objective, es, lm, base=base,
-                        margin=margin, proximal=PROXIMAL)
+        prob = assemble(prep, platform, grid, ref, search.axes, objective, es, lm,
+                        base=search.base, margin=margin, proximal=PROXIMAL)
         t_asm = time.perf_counter() - t0
         size = {"variables": prob.n_variables, "rows": prob.n_rows,
                 "nonzeros": int(prob.A.nnz)}
@@ -389,21 +476,15 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
                          "last iterate was judged")
         coef = grid.coefficients(sol.x[prob.layout["coef"]])
         coef[locked] = ref[locked]
-        taken, v_full, j_full = 0.0, float("nan"), None
-        for alpha in LINE_SEARCH:
-            c = ref + alpha * (coef - ref)
-            val, jd = evaluate(c)
-            if j_full is None:
-                v_full, j_full = val, jd
-            if inside(jd) and (best is None or val < best.value):
-                best = _Optimum(val, c, jd, sol.objective, _model_vmpe(prob, sol, prep))
-                taken = alpha
-                break
+        before = best.value if best else float("nan")
+        taken, v_full, j_full, new = _line_search(
+            search, ref, coef, best, (sol.objective, _model_vmpe(prob, sol, prep)))
+        best = new or best
+        gains.append(before - best.value if new and np.isfinite(before) else 0.0)
         rd = Round(solver_status=sol.status, solver_objective=sol.objective,
                    solver_iterations=sol.iterations, solver_seconds=sol.seconds,
                    assemble_seconds=t_asm, full_step_objective=v_full,
-                   full_step_worst_limit_use=j_full.worst_use if j_full else float("nan"),
-                   step_taken=taken,
+                   full_step_worst_limit_use=j_full.worst_use, step_taken=taken,
                    best_objective=best.value if best else float("nan"),
                    limits="at the margin" if relax or not tightened else "tightened")
         rounds.append(rd)
@@ -413,17 +494,18 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
             break
         converged = taken == 1.0 and abs(sol.objective - v_full) <= rtol * max(abs(v_full),
                                                                                1e-12)
-        stalled = taken == 0.0 and not (j_full is not None and not inside(j_full))
-        if j_full is not None and not inside(j_full):
-            tightened |= _tighten(j_full, grid.trajectory(coef, base), platform, keep,
-                                  env_scale, leg_margin)
+        converged |= best is not None and _contraction_stop(gains, v0 - best.value, stall)
+        stalled = taken == 0.0 and search.inside(j_full)
+        if not search.inside(j_full):
+            tightened |= _tighten(j_full, grid.trajectory(coef, search.base), platform,
+                                  search.keep, env_scale, leg_margin)
         if converged or stalled:
             if not tightened:
                 break
             relax = True  # one last round with the limits back at the margin
         if best is not None:
             ref = best.coef
-    traj = grid.trajectory(best.coef, base) if best else base
+    traj = grid.trajectory(best.coef, search.base) if best else search.base
     return best, rounds, notes, size, traj, v0
 
 
@@ -451,6 +533,7 @@ def bound(
     ends: str = "free",
     max_rounds: int = 4,
     rtol: float = 5e-3,
+    stall: float = STALL,
     start_trajectory: Trajectory | None = None,
     compute_optimum: bool = True,
     compute_lower: bool = True,
@@ -480,6 +563,8 @@ def bound(
         correction is zero there too)
     max_rounds : assemble-solve-judge rounds of ``U`` at most
     rtol : relative agreement of solver and re-simulation at which the rounds stop
+    stall : the rounds stop when the further gain the contraction of the last two rounds'
+        gains predicts is at most this fraction of the gain so far (0: never)
     start_trajectory : a platform trajectory at the record's samples to start ``U`` from as
         well (e.g. another platform's ``U``), named ``"given trajectory"``; ``U`` starts from
         the best of it, ``mts`` and ``start`` that is inside the limits at the margin
@@ -494,35 +579,16 @@ def bound(
     """
     t_start = time.perf_counter()
     platform = platform if isinstance(platform, Platform) else load_platform(platform)
-    if max_rounds < 1:
-        raise CuetuneError("max_rounds must be at least 1")
-    if not (0.0 <= margin < 1.0):
-        raise CuetuneError(f"margin {margin} must be in [0, 1) (a fraction of each limit)")
-    if ends not in ("free", "rest", "neutral"):
-        raise CuetuneError(f"unknown end condition {ends!r}; use free, rest or neutral")
-    if record.n < 3:
-        raise CuetuneError(f"{record.name}: the record is too short ({record.n} samples); "
-                           "the bound needs at least 3")
+    _check_options(record, max_rounds, margin, ends)
     prep = prepare_record(record, platform, thresholds)
     idx, _, scale = objective_weights(prep, axes, objective)
     axes_used = tuple(AXES[i] for i in idx)
-    keep = 1.0 - margin
     the_mts = None if mts is None else load_mts(mts)
     the_start = load_mts(start)
-    judged = {}
-    for m in _start_candidates(the_mts, the_start):
-        tr = mts_trajectory(m.to_params(), prep)
-        jd = judge(tr, prep, platform, axes_used)
-        judged[m.name] = (m, tr, jd, _objective_value(jd, idx, scale, objective))
-    if start_trajectory is not None:
-        if start_trajectory.pose.shape != (record.n, 6):
-            raise CuetuneError(f"{record.name}: the start trajectory has "
-                               f"{start_trajectory.pose.shape[0]} samples, the record "
-                               f"{record.n}")
-        jd = judge(start_trajectory, prep, platform, axes_used)
-        judged["given trajectory"] = (_Named("given trajectory"), start_trajectory, jd,
-                                      _objective_value(jd, idx, scale, objective))
-    inside = [v for v in judged.values() if v[2].worst_use <= keep + 1e-12]
+    judged = _judge_starts(prep, platform, axes_used, objective,
+                           _start_candidates(the_mts, the_start), start_trajectory,
+                           record.name)
+    inside = [v for v in judged.values() if v[2].worst_use <= 1.0 - margin + 1e-12]
     pick = min(inside or judged.values(), key=lambda v: v[3])
     notes: list[str] = []
     best, rounds, size, traj, start_value = None, [], {}, None, pick[3]
@@ -531,7 +597,7 @@ def bound(
         best, rounds, u_notes, size, traj, start_value = optimum(
             prep, platform, pick[1], axes=axes_used, objective=objective, margin=margin,
             knot_every=knot_every, ends=ends, max_rounds=max_rounds, rtol=rtol,
-            threads=threads, progress=progress)
+            stall=stall, threads=threads, progress=progress)
         notes += u_notes
     t_u = time.perf_counter() - t_u
     low = lower_bound(prep, axes_used, objective, threads=threads) if compute_lower else None
@@ -551,6 +617,40 @@ def bound(
         result.comparison = _comparison(result, judged[the_mts.name], judged[the_start.name])
     result.seconds = time.perf_counter() - t_start
     return result
+
+
+def _check_options(record: FlightRecord, max_rounds: int, margin: float, ends: str) -> None:
+    """Refuse options :func:`bound` cannot honour, naming the option and its range."""
+    if max_rounds < 1:
+        raise CuetuneError("max_rounds must be at least 1")
+    if not (0.0 <= margin < 1.0):
+        raise CuetuneError(f"margin {margin} must be in [0, 1) (a fraction of each limit)")
+    if ends not in ("free", "rest", "neutral"):
+        raise CuetuneError(f"unknown end condition {ends!r}; use free, rest or neutral")
+    if record.n < 3:
+        raise CuetuneError(f"{record.name}: the record is too short ({record.n} samples); "
+                           "the bound needs at least 3")
+
+
+def _judge_starts(prep: K.Prepared, platform: Platform, axes: tuple[str, ...], objective: str,
+                  candidates: list[MotionTuningSet], given: Trajectory | None,
+                  record_name: str) -> dict[str, tuple[Any, Trajectory, Judgement, float]]:
+    """Each start candidate's kernel trajectory, its judgement and objective value, by name;
+    ``given`` (a trajectory at the record's samples) as ``"given trajectory"``."""
+    idx, _, scale = objective_weights(prep, axes, objective)
+    judged = {}
+    for m in candidates:
+        tr = mts_trajectory(m.to_params(), prep)
+        jd = judge(tr, prep, platform, axes)
+        judged[m.name] = (m, tr, jd, _objective_value(jd, idx, scale, objective))
+    if given is not None:
+        if given.pose.shape != (prep.n, 6):
+            raise CuetuneError(f"{record_name}: the start trajectory has "
+                               f"{given.pose.shape[0]} samples, the record {prep.n}")
+        jd = judge(given, prep, platform, axes)
+        judged["given trajectory"] = (_Named("given trajectory"), given, jd,
+                                      _objective_value(jd, idx, scale, objective))
+    return judged
 
 
 def share_of_achievable_gain(start_value: float, mts_value: float, optimum_value: float
