@@ -8,7 +8,8 @@ resident memory.
 
 Usage::
 
-    python benchmarks/bench_bound.py [--record FILE] [--knot-every 1] [--rounds 4] [--json]
+    python benchmarks/bench_bound.py [--record FILE] [--knot-every 1] [--rounds 4]
+        [--stall 0.001] [--json]
 
 Without ``--record`` it flies the JSBSim AH-1S hover (20 kt wind) for 60 s at 100 Hz.
 """
@@ -28,12 +29,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--record", help="flight record (default: JSBSim hover, 60 s, 100 Hz)")
     ap.add_argument("--knot-every", type=int, default=1, help="samples between knots of U")
     ap.add_argument("--rounds", type=int, default=4, help="rounds of U at most")
+    ap.add_argument("--stall", type=float, default=None,
+                    help="stop rule of U's rounds (default cuetune.ocp.core.STALL; 0: never)")
     ap.add_argument("--threads", type=int, default=0, help="solver threads (0: default)")
     ap.add_argument("--json", action="store_true", help="print JSON")
     args = ap.parse_args(argv)
 
     from cuetune.assess import assess
     from cuetune.ocp import bound
+    from cuetune.ocp.core import STALL
     from cuetune.platform import load_platform
     from cuetune.records import load_record
 
@@ -56,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
           flush=True)
     t0 = time.perf_counter()
     res = bound(rec, plat, knot_every=args.knot_every, max_rounds=args.rounds,
+                stall=STALL if args.stall is None else args.stall,
                 compute_lower=False, threads=args.threads,
                 progress=lambda i, rd: print(f"round {i + 1}: {rd.solver_seconds:.1f} s, best "
                                              f"{rd.best_objective:.4g}", file=sys.stderr,
@@ -76,6 +81,9 @@ def main(argv: list[str] | None = None) -> int:
         "solver_seconds": [round(r.solver_seconds, 2) for r in res.rounds],
         "best_per_round": [round(r.best_objective, 4) for r in res.rounds],
         "step_per_round": [r.step_taken for r in res.rounds],
+        "full_step_per_round": [round(r.full_step_objective, 4) for r in res.rounds],
+        "full_step_worst_limit_use": [round(r.full_step_worst_limit_use, 4)
+                                      for r in res.rounds],
         "optimum_seconds": t_opt,
         "lower_bound_seconds": t_low,
         "both_seconds": t_opt + t_low,

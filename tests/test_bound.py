@@ -323,8 +323,10 @@ def test_lower_bound_and_optimum_rise_as_the_platform_shrinks() -> None:
     assert all(a >= b - 1e-9 for a, b in zip(ups, ups[1:], strict=False)), ups
     assert lows[0] > lows[-1] + 1.0 and ups[0] > ups[-1] + 1.0
     # how tight (docs/bound.md): with rotations free the relaxation is loose where the limits
-    # bind, U − L a good part of U on the smallest platforms; both near 0 at full size
-    assert all(u - lo > 0.2 * u for u, lo in zip(ups[:2], lows[:2], strict=True))
+    # bind, U − L a good part of U on the smallest platforms (18 % and 59 % of U since U's
+    # line search keeps the largest step inside the limits; 24 % and 59 % before); both near
+    # 0 at full size
+    assert all(u - lo > 0.15 * u for u, lo in zip(ups[:2], lows[:2], strict=True))
     assert ups[-1] < 0.05 and lows[-1] < 0.05
 
 
