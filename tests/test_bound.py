@@ -330,29 +330,6 @@ def test_lower_bound_and_optimum_rise_as_the_platform_shrinks() -> None:
     assert ups[-1] < 0.05 and lows[-1] < 0.05
 
 
-def test_pose_checks_and_the_chord_bound_between_them() -> None:
-    """The displacement and the strokes are imposed every ``pose_every`` check times and at
-    the last sample; between two of them a spline leaves their chord by at most
-    ``Δt² max|a| / 8`` (the bound core.POSE_CHECK_S rests on), and comes near it."""
-    from cuetune.ocp.core import POSE_CHECK_S
-
-    n, dt = 101, 0.01
-    grid = Grid.build(n, dt, 1, "free", pose_every=3)
-    np.testing.assert_array_equal(grid.pose_index, np.r_[np.arange(0, n, 3), n - 1])
-    assert np.array_equal(Grid.build(n, dt, 2, "free").pose_index, np.r_[np.arange(0, n, 2)])
-    assert int(POSE_CHECK_S / dt + 1e-9) == 3 and int(POSE_CHECK_S / 0.04 + 1e-9) == 0
-    t = np.arange(n) * dt
-    coef = np.zeros((6, grid.n_segments + 3))
-    coef[0] = np.sin(2 * np.pi * 2.0 * dt * (np.arange(grid.n_segments + 3) - 1))
-    tr = grid.trajectory(coef)
-    x, a = tr.pose[:, 0], tr.accel[:, 0]
-    pi = grid.pose_index
-    chord = np.interp(t, t[pi], x[pi])
-    gap = np.max(np.abs(x - chord))
-    bound_ = (3 * dt) ** 2 * np.max(np.abs(a)) / 8
-    assert gap <= bound_ and gap > 0.5 * bound_
-
-
 def test_contraction_stop_predicts_the_rest_of_a_geometric_series() -> None:
     """Gains 10 then 1 contract by 0.1: the further gain predicted is 1·0.1/0.9 = 1/9; the
     rounds stop when that is at most ``stall`` of the 11 gained, not when the gains grow or

@@ -75,13 +75,6 @@ BISECTION_STEPS = 10
 #: the rounds stop when the further gain their contraction predicts is at most this fraction
 #: of the gain so far (:func:`_contraction_stop`)
 STALL = 1e-3
-#: the displacement and the strokes are imposed at check times at most this far apart [s]
-#: (velocity and acceleration at every one): the pose is smooth, and between two checks
-#: ``Δt`` apart it leaves their chord by at most ``Δt² Ä / 8``, at 0.03 s and Heliflight-R's
-#: accelerations 0.8 mm of its ±0.46 m and 0.03° of its ±23°; every step is judged at every
-#: sample anyway. At 100 Hz a check every third sample: a third fewer rows, and the stroke
-#: rows (each couples the six DOFs) were the densest
-POSE_CHECK_S = 0.03
 #: weight of the proximal term of each round (:func:`cuetune.ocp.problem.assemble`)
 PROXIMAL = 1e-3
 #: duality gap (absolute and relative) of each round's solve: the re-simulated value is what
@@ -451,10 +444,9 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
     the start (after shrinking it to fit the limits, if it had to be).
     """
     idx, _, scale = objective_weights(prep, axes, objective)
-    pose_every = max(1, int(POSE_CHECK_S / (knot_every * prep.dt) + 1e-9))
-    grid = Grid.build(prep.n, prep.dt, knot_every, ends, pose_every)
-    search = _Search(prep, platform, grid, base, tuple(AXES[i] for i in idx), idx, scale,
-                     objective, 1.0 - margin)
+    search = _Search(prep, platform, Grid.build(prep.n, prep.dt, knot_every, ends), base,
+                     tuple(AXES[i] for i in idx), idx, scale, objective, 1.0 - margin)
+    grid = search.grid
     locked = np.all(np.abs(prep.envelope) < LOCK_BELOW, axis=(1, 2))
     notes: list[str] = []
     v0, j0 = _fitted_start(search, notes)

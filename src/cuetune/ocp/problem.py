@@ -95,10 +95,6 @@ class Grid:
         ``samples`` at ``check_index``.
     ends : sparse (K + 3, F) matrix
         The free parameters to the coefficients (:func:`cuetune.ocp.spline.end_conditions`).
-    pose_index : (P,) int array
-        The check times where the displacement and the actuator strokes are imposed: every
-        ``pose_every``-th of ``check_index`` and the last sample (velocity and acceleration
-        are imposed at every check time).
     """
 
     n_segments: int
@@ -108,16 +104,13 @@ class Grid:
     check_index: np.ndarray
     check: tuple[sparse.csr_matrix, sparse.csr_matrix, sparse.csr_matrix]
     ends: sparse.csr_matrix
-    pose_index: np.ndarray
 
     @classmethod
-    def build(cls, n: int, dt: float, knot_every: int = 1, ends: str = "free",
-              pose_every: int = 1) -> Grid:
+    def build(cls, n: int, dt: float, knot_every: int = 1, ends: str = "free") -> Grid:
         """Grid for ``n`` samples at interval ``dt`` [s] with a knot every ``knot_every``.
 
         ``ends``: ``"free"``, ``"rest"`` or ``"neutral"`` (of the correction), see
-        :func:`cuetune.ocp.spline.end_conditions`. ``pose_every``: check times between the
-        checks of the displacement and the strokes (see ``pose_index``).
+        :func:`cuetune.ocp.spline.end_conditions`.
         """
         m = int(knot_every)
         if m < 1:
@@ -132,10 +125,9 @@ class Grid:
         tau = np.arange(n) * dt
         samples = basis_matrices(tau, k, h)
         idx = np.unique(np.r_[np.arange(0, n, m), n - 1])
-        pose = np.unique(np.r_[idx[::max(1, int(pose_every))], n - 1])
         return cls(n_segments=k, h=h, knot_every=m, samples=samples, check_index=idx,
                    check=tuple(s[idx] for s in samples),  # type: ignore[arg-type]
-                   ends=end_conditions(k, ends), pose_index=pose)
+                   ends=end_conditions(k, ends))
 
     @property
     def n_free(self) -> int:
@@ -427,19 +419,17 @@ def _envelope_rows(rows: Rows, prep: K.Prepared, grid: Grid, base: Trajectory | 
                    env_scale: np.ndarray, keep: float) -> int:
     """Non-negative rows: each DOF's displacement, velocity and acceleration (start plus
     correction) inside its envelope limit (capped at :data:`LIMIT_CAP`) times ``env_scale``
-    and ``keep`` at the check times (the displacement at ``grid.pose_index``); returns the
-    number of rows."""
-    f = grid.n_free
+    and ``keep`` at the check times; returns the number of rows."""
+    f, ci = grid.n_free, grid.check_index
+    base_check = None if base is None else (base.pose[ci], base.rate[ci], base.accel[ci])
     count = 0
     for order in range(3):
-        ci = grid.pose_index if order == 0 else grid.check_index
-        m = (grid.samples[order][ci] @ grid.ends).tocsr()
+        m = (grid.check[order] @ grid.ends).tocsr()
         mc = m.shape[0]
-        base_at = None if base is None else (base.pose, base.rate, base.accel)[order][ci]
         for dof in range(6):
             cap = LIMIT_CAP[dof >= 3][order]
             lo, hi = np.clip(prep.envelope[dof, order], -cap, cap) * env_scale[dof, order] * keep
-            off = 0.0 if base_at is None else base_at[:, dof]
+            off = 0.0 if base_check is None else base_check[order][:, dof]
             rows.add([(dof * f, m)], mc, hi - off + np.zeros(mc))
             rows.add([(dof * f, -m)], mc, off - lo + np.zeros(mc))
             count += 2 * mc
@@ -450,12 +440,11 @@ def _stroke_rows(rows: Rows, platform: Platform, grid: Grid, reference: np.ndarr
                  base: Trajectory | None, leg_margin: np.ndarray, keep: float) -> int:
     """Non-negative rows: each actuator's length, linearised about the reference
     (``l ≈ l̄ + ∂l/∂pose · Δpose``), inside ``keep`` of its stroke from neutral (travel capped
-    at :data:`LEG_TRAVEL_CAP_M`) less ``leg_margin``, at ``grid.pose_index``; returns the
-    count."""
+    at :data:`LEG_TRAVEL_CAP_M`) less ``leg_margin``, at the check times; returns the count."""
     f = grid.n_free
-    chk0 = grid.samples[0][grid.pose_index]
+    chk0 = grid.check[0]
     corr_ref = chk0 @ reference.T
-    pose_ref = corr_ref if base is None else base.pose[grid.pose_index] + corr_ref
+    pose_ref = corr_ref if base is None else base.pose[grid.check_index] + corr_ref
     l_ref, l_jac = leg_jacobian(pose_ref, platform)
     l_const = l_ref - np.einsum("mld,md->ml", l_jac, corr_ref)
     m0 = (chk0 @ grid.ends).tocsr()
