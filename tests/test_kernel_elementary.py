@@ -66,3 +66,30 @@ def test_asin_matches_libm_on_its_domain() -> None:
     assert np.max(_ulps(a, ref)) <= 3.0
     assert K.asin(1.0) == 0.5 * math.pi and K.asin(-1.0) == -0.5 * math.pi
     assert np.all(np.isnan(_asin_arr(np.array([1.0 + 1e-15, -2.0, np.nan]))))
+
+
+def test_stroke_limits_squared_decide_exactly_as_the_root_would() -> None:
+    """The loop compares squared actuator lengths with :func:`K.stroke_limits_sq`'s ends:
+    for every squared length near a limit (L², the ulps around it and the ends themselves)
+    the verdict must be the one ``sqrt(x) < L_min`` / ``sqrt(x) > L_max`` gives."""
+    rng = np.random.default_rng(3)
+    lims = np.concatenate([rng.uniform(0.3, 4.0, 300), [1.0, 2.0, 1.5, 0.0, -1.0]])
+    lo, hi = K.stroke_limits_sq(lims, lims)
+    rounded = 0
+    for lim, a, b in zip(lims, lo, hi, strict=True):
+        c = lim * lim
+        xs = [c, a, b, np.nextafter(a, -np.inf), np.nextafter(b, np.inf), 0.0]
+        up = down = c
+        for _ in range(8):
+            up, down = np.nextafter(up, np.inf), np.nextafter(down, -np.inf)
+            xs += [up, down]
+        for x in xs:
+            if x < 0.0:
+                continue
+            assert (math.sqrt(x) < lim) == (x < a), (lim, x)
+            assert (math.sqrt(x) > lim) == (x > b), (lim, x)
+        rounded += (a != c) or (b != c)
+    # L² itself would be wrong for many limits: the test covers the cases that matter
+    assert rounded > 50
+    assert np.array_equal(K.stroke_limits_sq(np.array([np.inf, -np.inf]),
+                                             np.array([np.inf, -np.inf]))[0], [np.inf, -np.inf])

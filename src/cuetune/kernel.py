@@ -517,15 +517,22 @@ def _hp_trans(ws: np.ndarray, l: int, c: int, u: float, init: bool
 
 
 @nb.njit(forceinline=True, **_JIT)
-def _leg(px: float, py: float, pz: float, lis: tuple, geo: tuple, i: int) -> float:
-    """Length of actuator ``i`` [m], ``|t + L_IS p_i - b_i|`` (``geo``: :func:`_geo_tuple`)."""
+def _leg2(px: float, py: float, pz: float, lis: tuple, geo: tuple, i: int) -> float:
+    """Squared length of actuator ``i`` [m²], ``|t + L_IS p_i - b_i|²`` (``geo``:
+    :func:`_geo_tuple`).
+
+    The metric sums keep the squared lengths' min/max (``sqrt`` is monotonic and correctly
+    rounded, so ``sqrt(min x) == min sqrt(x)`` exactly; :func:`_block_metrics` takes the root)
+    and compare them with the stroke ends mapped exactly into the squared domain
+    (:func:`stroke_limits_sq`): the scoring loop needs no square root.
+    """
     tx, ty, tz = geo[3 * i], geo[3 * i + 1], geo[3 * i + 2]
     bx, by, bz = geo[18 + 3 * i], geo[18 + 3 * i + 1], geo[18 + 3 * i + 2]
     l00, l01, l02, l10, l11, l12, l20, l21, l22 = lis
     dx = px + l00 * tx + l01 * ty + l02 * tz - bx
     dy = py + l10 * tx + l11 * ty + l12 * tz - by
     dz = pz + l20 * tx + l21 * ty + l22 * tz - bz
-    return math.sqrt(dx * dx + dy * dy + dz * dz)
+    return dx * dx + dy * dy + dz * dz
 
 
 @nb.njit(forceinline=True, **_JIT)
@@ -551,19 +558,34 @@ def _acc_axis(ws: np.ndarray, l: int, j: int, init: bool, an: float, a0: float, 
 
 
 @nb.njit(forceinline=True, **_JIT)
+def _acc_minmax(ws: np.ndarray, l: int, s_min: int, s_max: int, v: float) -> None:
+    """Running min and max of ``v`` in slots ``s_min``, ``s_max`` (NaN never enters them).
+
+    ``min(old, v)`` stored back where ``old`` came from is ``store(select(v < old, v,
+    load))``, which LLVM turns into a masked store (``vmaskmovpd``, slow on AMD cores). The
+    outer ``max(-inf, ·)`` / ``min(inf, ·)`` changes no value (the running min is never NaN)
+    but hides the load from that fold: both become plain ``vminpd``/``vmaxpd`` and a store.
+    """
+    mn = min(_ld(ws, s_min, l), v)
+    mx = max(_ld(ws, s_max, l), v)
+    _put(ws, s_min, l, max(-np.inf, mn))
+    _put(ws, s_max, l, min(np.inf, mx))
+
+
+@nb.njit(forceinline=True, **_JIT)
 def _acc_env(ws: np.ndarray, l: int, j: int, v: float, lim: tuple, beyond: float) -> float:
     """Min/max of envelope output ``j`` (``out`` order); returns ``beyond`` or 1 if outside."""
-    _put(ws, W_M + M_ENV_MIN + j, l, min(_ld(ws, W_M + M_ENV_MIN + j, l), v))
-    _put(ws, W_M + M_ENV_MAX + j, l, max(_ld(ws, W_M + M_ENV_MAX + j, l), v))
+    _acc_minmax(ws, l, W_M + M_ENV_MIN + j, W_M + M_ENV_MAX + j, v)
     return max(beyond, 1.0 if (v < lim[j]) | (v > lim[18 + j]) else 0.0)
 
 
 @nb.njit(forceinline=True, **_JIT)
-def _acc_leg(ws: np.ndarray, l: int, i: int, v: float, lim: tuple, beyond: float) -> float:
-    """Min/max of actuator length ``i``; returns ``beyond`` or 1 if beyond its stroke."""
-    _put(ws, W_M + M_LEG_MIN + i, l, min(_ld(ws, W_M + M_LEG_MIN + i, l), v))
-    _put(ws, W_M + M_LEG_MAX + i, l, max(_ld(ws, W_M + M_LEG_MAX + i, l), v))
-    return max(beyond, 1.0 if (v < lim[36 + i]) | (v > lim[42 + i]) else 0.0)
+def _acc_leg(ws: np.ndarray, l: int, i: int, v2: float, lim: tuple, beyond: float) -> float:
+    """Min/max of actuator ``i``'s squared length ``v2`` [m²]; returns ``beyond`` or 1 if
+    beyond its stroke (``lim``'s stroke ends are in the squared domain,
+    :func:`stroke_limits_sq`)."""
+    _acc_minmax(ws, l, W_M + M_LEG_MIN + i, W_M + M_LEG_MAX + i, v2)
+    return max(beyond, 1.0 if (v2 < lim[36 + i]) | (v2 > lim[42 + i]) else 0.0)
 
 
 @nb.njit(**_JIT)
@@ -581,7 +603,8 @@ def _geo_tuple(base: np.ndarray, top: np.ndarray) -> tuple:
 def _lim_tuple(env_lo: np.ndarray, env_hi: np.ndarray, leg_min: np.ndarray,
                leg_max: np.ndarray, thr: np.ndarray) -> tuple:
     """The limits as one 54-tuple: envelope minima (18, ``out`` order), maxima (18), actuator
-    minima (6) and maxima (6) [m], perceived-error thresholds (6)."""
+    minima (6) and maxima (6) [m²: the squared-length domain of :func:`stroke_limits_sq`],
+    perceived-error thresholds (6)."""
     v = np.empty(54)
     v[0:18] = env_lo
     v[18:36] = env_hi
@@ -591,8 +614,52 @@ def _lim_tuple(env_lo: np.ndarray, env_hi: np.ndarray, leg_min: np.ndarray,
     return to_fixed_tuple(v, 54)
 
 
+def _sq_lower(lim: float) -> float:
+    """The smallest ``x`` with ``sqrt(x) >= lim``: ``sqrt(x) < lim`` exactly when ``x`` is
+    below it (-inf when nothing is below ``lim``, e.g. ``lim <= 0`` or NaN)."""
+    if not lim > 0.0:
+        return -math.inf
+    t = np.float64(lim) * np.float64(lim)
+    if not math.isfinite(t):
+        return math.inf
+    while np.sqrt(t) >= lim:
+        t = np.nextafter(t, -np.inf)
+    while np.sqrt(np.nextafter(t, np.inf)) < lim:
+        t = np.nextafter(t, np.inf)
+    return float(np.nextafter(t, np.inf))
+
+
+def _sq_upper(lim: float) -> float:
+    """The largest ``x`` with ``sqrt(x) <= lim``: ``sqrt(x) > lim`` exactly when ``x`` is
+    above it (+inf when nothing is above, e.g. NaN; -inf for ``lim < 0``)."""
+    if math.isnan(lim):
+        return math.inf
+    if lim < 0.0:
+        return -math.inf
+    t = np.float64(lim) * np.float64(lim)
+    if not math.isfinite(t):
+        return math.inf
+    while np.sqrt(t) > lim:
+        t = np.nextafter(t, -np.inf)
+    while np.sqrt(np.nextafter(t, np.inf)) <= lim:
+        t = np.nextafter(t, np.inf)
+    return float(t)
+
+
+def stroke_limits_sq(leg_min: np.ndarray, leg_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Actuator stroke ends [m] mapped into the squared-length domain of the loop [m²].
+
+    For a squared length ``x >= 0`` and correctly rounded ``sqrt``: ``sqrt(x) < leg_min``
+    exactly when ``x < lo`` and ``sqrt(x) > leg_max`` exactly when ``x > hi`` (the ends found
+    ulp by ulp, not as ``leg_min²``, whose rounding could move a sample across the limit).
+    """
+    lo = np.array([_sq_lower(float(v)) for v in np.asarray(leg_min, dtype=float)])
+    hi = np.array([_sq_upper(float(v)) for v in np.asarray(leg_max, dtype=float)])
+    return lo, hi
+
+
 @nb.njit(forceinline=True, **_JIT)
-def _lane(ws: np.ndarray, l: int, init: bool, uin: tuple, ac: tuple, ac0: tuple,
+def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, uin: tuple, ac: tuple, ac0: tuple,
           oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float
           ) -> None:
     """One sample of lane ``l``: CWA, simulator kinematics, hexapod legs, simulator perception
@@ -605,7 +672,8 @@ def _lane(ws: np.ndarray, l: int, init: bool, uin: tuple, ac: tuple, ac0: tuple,
     (:func:`_lim_tuple`)), so that the loop over lanes has a single array to check for
     aliasing. The body is straight-line: ``init`` (block-uniform) only selects, every load is
     unconditional, so that the lane loop vectorises without masked loads or stores; the
-    values stay in registers from the filters to the sums.
+    values stay in registers from the filters to the sums. ``outs`` (a constant in each copy
+    of the lane loop) stores the ``O_*`` outputs; the scoring loop leaves them out.
     """
     fxi, fyi, fzi, pin, qin, rin, pdin, qdin, rdin = uin
     cl, ck = W_CF + C_LIM_LEVEL, W_CF + C_LIM_KIND
@@ -747,59 +815,63 @@ def _lane(ws: np.ndarray, l: int, init: bool, uin: tuple, ac: tuple, ac0: tuple,
     pw0 = _perc(ws, W_ST + S_CAN, W_ST + S_CAN_U, l, wsx, init, can)
     pw1 = _perc(ws, W_ST + S_CAN + 2, W_ST + S_CAN_U + 1, l, wsy, init, can)
     pw2 = _perc(ws, W_ST + S_CAN + 4, W_ST + S_CAN_U + 2, l, wsz, init, can)
-    _put(ws, o + O_PF, l, pf0)
-    _put(ws, o + O_PF + 1, l, pf1)
-    _put(ws, o + O_PF + 2, l, pf2)
-    _put(ws, o + O_PW, l, pw0)
-    _put(ws, o + O_PW + 1, l, pw1)
-    _put(ws, o + O_PW + 2, l, pw2)
+    # (the outputs in their slots; a scoring loop only needs the sums)
+    if outs:
+        _put(ws, o + O_PF, l, pf0)
+        _put(ws, o + O_PF + 1, l, pf1)
+        _put(ws, o + O_PF + 2, l, pf2)
+        _put(ws, o + O_PW, l, pw0)
+        _put(ws, o + O_PW + 1, l, pw1)
+        _put(ws, o + O_PW + 2, l, pw2)
 
-    _put(ws, o + O_POS, l, px)
-    _put(ws, o + O_POS + 1, l, py)
-    _put(ws, o + O_POS + 2, l, pz)
-    _put(ws, o + O_VEL, l, vx)
-    _put(ws, o + O_VEL + 1, l, vy)
-    _put(ws, o + O_VEL + 2, l, vz)
-    _put(ws, o + O_ACC, l, ax)
-    _put(ws, o + O_ACC + 1, l, ay)
-    _put(ws, o + O_ACC + 2, l, az)
-    _put(ws, o + O_BETA, l, phi)
-    _put(ws, o + O_BETA + 1, l, the)
-    _put(ws, o + O_BETA + 2, l, psi)
-    _put(ws, o + O_BETA_D, l, phid)
-    _put(ws, o + O_BETA_D + 1, l, thed)
-    _put(ws, o + O_BETA_D + 2, l, psid)
-    _put(ws, o + O_BETA_DD, l, phidd)
-    _put(ws, o + O_BETA_DD + 1, l, thedd)
-    _put(ws, o + O_BETA_DD + 2, l, psidd)
-    _put(ws, o + O_FSP, l, fpx)
-    _put(ws, o + O_FSP + 1, l, fpy)
-    _put(ws, o + O_FSP + 2, l, fpz)
-    _put(ws, o + O_WS, l, wsx)
-    _put(ws, o + O_WS + 1, l, wsy)
-    _put(ws, o + O_WS + 2, l, wsz)
-    _put(ws, o + O_WS_D, l, wdx)
-    _put(ws, o + O_WS_D + 1, l, wdy)
-    _put(ws, o + O_WS_D + 2, l, wdz)
-    _put(ws, o + O_TILT, l, th_t)
-    _put(ws, o + O_TILT + 1, l, ph_t)
-    _put(ws, o + O_TILT_D, l, th_td)
-    _put(ws, o + O_TILT_D + 1, l, ph_td)
+        _put(ws, o + O_POS, l, px)
+        _put(ws, o + O_POS + 1, l, py)
+        _put(ws, o + O_POS + 2, l, pz)
+        _put(ws, o + O_VEL, l, vx)
+        _put(ws, o + O_VEL + 1, l, vy)
+        _put(ws, o + O_VEL + 2, l, vz)
+        _put(ws, o + O_ACC, l, ax)
+        _put(ws, o + O_ACC + 1, l, ay)
+        _put(ws, o + O_ACC + 2, l, az)
+        _put(ws, o + O_BETA, l, phi)
+        _put(ws, o + O_BETA + 1, l, the)
+        _put(ws, o + O_BETA + 2, l, psi)
+        _put(ws, o + O_BETA_D, l, phid)
+        _put(ws, o + O_BETA_D + 1, l, thed)
+        _put(ws, o + O_BETA_D + 2, l, psid)
+        _put(ws, o + O_BETA_DD, l, phidd)
+        _put(ws, o + O_BETA_DD + 1, l, thedd)
+        _put(ws, o + O_BETA_DD + 2, l, psidd)
+        _put(ws, o + O_FSP, l, fpx)
+        _put(ws, o + O_FSP + 1, l, fpy)
+        _put(ws, o + O_FSP + 2, l, fpz)
+        _put(ws, o + O_WS, l, wsx)
+        _put(ws, o + O_WS + 1, l, wsy)
+        _put(ws, o + O_WS + 2, l, wsz)
+        _put(ws, o + O_WS_D, l, wdx)
+        _put(ws, o + O_WS_D + 1, l, wdy)
+        _put(ws, o + O_WS_D + 2, l, wdz)
+        _put(ws, o + O_TILT, l, th_t)
+        _put(ws, o + O_TILT + 1, l, ph_t)
+        _put(ws, o + O_TILT_D, l, th_td)
+        _put(ws, o + O_TILT_D + 1, l, ph_td)
 
     # ----- hexapod inverse kinematics l_i = t + L_IS p_i - b_i [m]
     lis = (l00, l01, l02, l10, l11, l12, l20, l21, l22)
-    lg0 = _leg(px, py, pz, lis, geo, 0)
-    lg1 = _leg(px, py, pz, lis, geo, 1)
-    lg2 = _leg(px, py, pz, lis, geo, 2)
-    lg3 = _leg(px, py, pz, lis, geo, 3)
-    lg4 = _leg(px, py, pz, lis, geo, 4)
-    lg5 = _leg(px, py, pz, lis, geo, 5)
-    _put(ws, o + O_LEG, l, lg0)
-    _put(ws, o + O_LEG + 1, l, lg1)
-    _put(ws, o + O_LEG + 2, l, lg2)
-    _put(ws, o + O_LEG + 3, l, lg3)
-    _put(ws, o + O_LEG + 4, l, lg4)
-    _put(ws, o + O_LEG + 5, l, lg5)
+    # (squared: the sums take min/max of the squares, see _leg2)
+    lg0 = _leg2(px, py, pz, lis, geo, 0)
+    lg1 = _leg2(px, py, pz, lis, geo, 1)
+    lg2 = _leg2(px, py, pz, lis, geo, 2)
+    lg3 = _leg2(px, py, pz, lis, geo, 3)
+    lg4 = _leg2(px, py, pz, lis, geo, 4)
+    lg5 = _leg2(px, py, pz, lis, geo, 5)
+    if outs:
+        _put(ws, o + O_LEG, l, math.sqrt(lg0))
+        _put(ws, o + O_LEG + 1, l, math.sqrt(lg1))
+        _put(ws, o + O_LEG + 2, l, math.sqrt(lg2))
+        _put(ws, o + O_LEG + 3, l, math.sqrt(lg3))
+        _put(ws, o + O_LEG + 4, l, math.sqrt(lg4))
+        _put(ws, o + O_LEG + 5, l, math.sqrt(lg5))
 
     # ----- metric sums (the values are still in registers)
     _acc_axis(ws, l, 0, init, ac[0], ac0[0], pf0, lim[48])
@@ -852,43 +924,55 @@ def _tanh_prepass(ws: np.ndarray, inp: np.ndarray, n: int, g: float) -> None:
 
 
 @nb.njit(forceinline=True, **_JIT)
-def _lanes(ws: np.ndarray, init: bool, uin: tuple, ac: tuple, ac0: tuple, oto: tuple,
-           can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float) -> None:
-    """The loop over the lanes of a block (inlined, so that a constant ``init`` folds)."""
+def _lanes(ws: np.ndarray, init: bool, outs: bool, uin: tuple, ac: tuple, ac0: tuple,
+           oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float
+           ) -> None:
+    """The loop over the lanes of a block (inlined, so that constant ``init``, ``outs`` fold)."""
     for l in range(LANES):
-        _lane(ws, l, init, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
+        _lane(ws, l, init, outs, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _sample(ws: np.ndarray, inp: np.ndarray, n: int, init: bool, outs: bool, ac: tuple,
+            ac0: tuple, oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float,
+            g: float, has_tanh: bool) -> None:
+    """Advance a block of LANES candidates by one sample and add it to the metric sums (the
+    only implementation; inlined into its callers with constant ``init`` and ``outs``).
+
+    Parameters
+    ----------
+    ws : (N_WS·LANES,) block workspace, layout ``[slot, lane]`` (see the ``W_*`` regions):
+        coefficients of each lane's MTS, its state (updated in place; ``init`` sets it to the
+        steady state of this sample), its outputs (written in place if ``outs``) and its
+        metric sums (``init`` also sets the ``M_S0`` shift)
+    inp : (N, 9) record inputs (f_RC [m/s²], omega [rad/s], omega_dot [rad/s²]); ``n`` the row
+    ac, ac0 : the aircraft's perceived signals (6) at this sample and at the first
+    oto, can : vestibular coefficients (:func:`design_perception`) as 10-tuples
+    rz3 : head position from the rotation centre in the cab [m]
+    geo, lim : joints (:func:`_geo_tuple`) and limits (:func:`_lim_tuple`, stroke ends
+        squared by :func:`stroke_limits_sq`)
+    has_tanh : some lane has a smooth limiter
+    """
+    uin = to_fixed_tuple(inp[n], N_IN)
+    if has_tanh:
+        _tanh_prepass(ws, inp, n, g)
+    _lanes(ws, init, outs, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
 
 
 @nb.njit(**_JIT)
 def _step(ws: np.ndarray, inp: np.ndarray, n: int, init: bool, ac: tuple, ac0: tuple,
           oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float,
           has_tanh: bool) -> None:
-    """Advance a block of LANES candidates by one sample and add it to the metric sums (the
-    only implementation).
+    """One sample with every output (:func:`_sample`), for the streaming caller.
 
-    Parameters
-    ----------
-    ws : (N_WS·LANES,) block workspace, layout ``[slot, lane]`` (see the ``W_*`` regions):
-        coefficients of each lane's MTS, its state (updated in place; ``init`` sets it to the
-        steady state of this sample), its outputs (written in place) and its metric sums
-        (``init`` also sets the ``M_S0`` shift)
-    inp : (N, 9) record inputs (f_RC [m/s²], omega [rad/s], omega_dot [rad/s²]); ``n`` the row
-    ac, ac0 : the aircraft's perceived signals (6) at this sample and at the first
-    oto, can : vestibular coefficients (:func:`design_perception`) as 10-tuples
-    rz3 : head position from the rotation centre in the cab [m]
-    geo, lim : joints (:func:`_geo_tuple`) and limits (:func:`_lim_tuple`)
-    has_tanh : some lane has a smooth limiter
+    Two copies of the lane loop, each with a constant init flag: the first sample's selects
+    fold away from the other samples' loop (a runtime flag there, uniform as it is, made LLVM
+    mask the loads and stores it guards).
     """
-    uin = to_fixed_tuple(inp[n], N_IN)
-    if has_tanh:
-        _tanh_prepass(ws, inp, n, g)
-    # two copies of the lane loop, each with a constant init flag: the first sample's selects
-    # fold away from the other samples' loop (a runtime flag there, uniform as it is, made
-    # LLVM mask the loads and stores it guards)
     if init:
-        _lanes(ws, True, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
+        _sample(ws, inp, n, True, True, ac, ac0, oto, can, rz3, geo, lim, dt, g, has_tanh)
     else:
-        _lanes(ws, False, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
+        _sample(ws, inp, n, False, True, ac, ac0, oto, can, rz3, geo, lim, dt, g, has_tanh)
 
 
 # =============================================================================================
@@ -962,6 +1046,7 @@ def _evaluate_blocks(params: np.ndarray, pc: np.ndarray, inp: np.ndarray, perc_a
                      b0: int, b1: int) -> None:
     """Blocks ``b0 <= b < b1`` of P candidates: metric sums into ``metrics`` ``(P, N_METRIC)``;
     with ``sig`` of shape ``(P, N, N_OUT)`` every output signal too (``(0, 0, 0)``: none).
+    ``leg_min``, ``leg_max`` are the stroke ends squared (:func:`stroke_limits_sq`) [m²].
 
     The single run is this loop with one candidate and signals, so that the large step body is
     compiled once for every use but the streaming one. It runs without the GIL: the Python
@@ -982,17 +1067,55 @@ def _evaluate_blocks(params: np.ndarray, pc: np.ndarray, inp: np.ndarray, perc_a
         live = min(LANES, n_cand - first)
         has_tanh = _load_block(ws, params, first, dt)
         _reset_metrics(ws)
-        for n in range(n_samp):
-            # a runtime bool (not the literals True/False): one compiled _step serves all
-            _step(ws, inp, n, n == 0, to_fixed_tuple(perc_ac[n], 6), ac0, oto, can, rz3, geo,
-                  lim, dt, g, has_tanh)
-            if want_sig:
-                for l in range(live):
-                    for j in range(N_OUT):
-                        sig[first + l, n, j] = _ld(ws, W_OUT + j, l)
-        for l in range(live):
-            for j in range(N_METRIC):
-                metrics[first + l, j] = _ld(ws, W_M + j, l)
+        if n_samp > 0:
+            _run_block(ws, inp, perc_ac, ac0, oto, can, rz3, geo, lim, dt, g, has_tanh, sig,
+                       first, live, want_sig)
+        _block_metrics(ws, metrics, first, live)
+
+
+@nb.njit(**_JIT)
+def _run_block(ws: np.ndarray, inp: np.ndarray, perc_ac: np.ndarray, ac0: tuple, oto: tuple,
+               can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float,
+               has_tanh: bool, sig: np.ndarray, first: int, live: int, want_sig: bool) -> None:
+    """Every sample of one block (``N >= 1``): the first (``init``), then the rest, with the
+    outputs copied into ``sig[first:first+live]`` if ``want_sig``, else without them.
+
+    The sample loop is compiled here with the step inlined (three copies of the lane loop,
+    each with constant flags), so that the uniform tuples are broadcast to the lanes once per
+    block rather than once per sample.
+    """
+    _sample(ws, inp, 0, True, True, to_fixed_tuple(perc_ac[0], 6), ac0, oto, can, rz3, geo,
+            lim, dt, g, has_tanh)
+    if want_sig:
+        _copy_outputs(ws, sig, first, live, 0)
+        for n in range(1, inp.shape[0]):
+            _sample(ws, inp, n, False, True, to_fixed_tuple(perc_ac[n], 6), ac0, oto, can,
+                    rz3, geo, lim, dt, g, has_tanh)
+            _copy_outputs(ws, sig, first, live, n)
+    else:
+        for n in range(1, inp.shape[0]):
+            _sample(ws, inp, n, False, False, to_fixed_tuple(perc_ac[n], 6), ac0, oto, can,
+                    rz3, geo, lim, dt, g, has_tanh)
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _copy_outputs(ws: np.ndarray, sig: np.ndarray, first: int, live: int, n: int) -> None:
+    """The ``O_*`` outputs of sample ``n`` of the live lanes into ``sig[first + l, n]``."""
+    for l in range(live):
+        for j in range(N_OUT):
+            sig[first + l, n, j] = _ld(ws, W_OUT + j, l)
+
+
+@nb.njit(**_JIT)
+def _block_metrics(ws: np.ndarray, metrics: np.ndarray, first: int, live: int) -> None:
+    """The metric sums of the live lanes into ``metrics[first + l]``; the actuators' min/max
+    slots hold squared lengths in the loop (:func:`_leg2`) and get their root here."""
+    for l in range(live):
+        for j in range(N_METRIC):
+            v = _ld(ws, W_M + j, l)
+            if M_LEG_MIN <= j < M_LEG_MAX + 6 and v >= 0.0:  # (±inf of an empty run stays)
+                v = math.sqrt(v)
+            metrics[first + l, j] = v
 
 
 @nb.njit(**_JIT)
@@ -1073,6 +1196,11 @@ class Prepared:
         """Envelope maxima in the order of ``out[0:18]``."""
         return self._env_out[1]
 
+    @cached_property
+    def stroke_sq(self) -> tuple[np.ndarray, np.ndarray]:
+        """The stroke ends in the loop's squared-length domain [m²] (:func:`stroke_limits_sq`)."""
+        return stroke_limits_sq(self.leg_min, self.leg_max)
+
 
 def prepare(f_cg: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, dt: float,
             platform: Any, thresholds: np.ndarray, otolith: Any, canal: Any,
@@ -1121,7 +1249,7 @@ def _batch(params: np.ndarray, prep: Prepared, sig: np.ndarray) -> np.ndarray:
     n_blk = (params.shape[0] + LANES - 1) // LANES
     metrics = np.empty((params.shape[0], N_METRIC))
     args = (params, prep.perc_coef, prep.inputs, prep.perceived, prep.dt, prep.g, prep.base,
-            prep.top, prep.r_z, prep.env_lo, prep.env_hi, prep.leg_min, prep.leg_max,
+            prep.top, prep.r_z, prep.env_lo, prep.env_hi, *prep.stroke_sq,
             prep.thresholds, sig, metrics)
     n_thr = min(THREADS, n_blk)
     if n_thr <= 1:

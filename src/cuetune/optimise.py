@@ -549,135 +549,188 @@ def optimise(
     budget = int(budget)
     prob = make_problem(records, start, platform, free, objective, axes, robust, margin, bounds,
                         warn, limit_quantile)
-    t0 = time.perf_counter()
-    z0 = prob.encode(prob.start.tuned_vector()[[TUNED_NAMES.index(n) for n in prob.names]])[0]
-    hist: list[dict[str, Any]] = []
-    best = {"z": z0, "score": math.inf}
-    pool: list[tuple[float, np.ndarray]] = []  # (score, z) of the global phase
-    phase = {"name": "start", "end": budget}
-    first_eval = prob.evaluations
-
-    def used() -> int:
-        return prob.evaluations - first_eval
-
-    def batch(z: np.ndarray) -> np.ndarray:
-        """Score a population; never past the phase's end nor the budget (the rest: +inf)."""
-        z = np.atleast_2d(z)
-        room = min(phase["end"], budget) - used()
-        if room <= 0:
-            raise _Spent
-        score = np.full(len(z), math.inf)
-        n = min(len(z), room)
-        res = prob.evaluate(z[:n])
-        score[:n] = res["score"]
-        i = int(np.argmin(res["score"]))
-        if res["score"][i] < best["score"]:
-            best["z"], best["score"] = z[i].copy(), float(res["score"][i])
-        if phase["name"] == "global":
-            pool.extend(zip(res["score"].tolist(), z[:n], strict=True))
-        feas = res["feasible"]
-        hist.append({
-            "evaluations": used(),
-            "seconds": time.perf_counter() - t0,
-            "best_score": best["score"],
-            "best_objective": best["score"] if best["score"] < INFEASIBLE else math.nan,
-            "batch_best_objective": float(np.min(res["objective"][feas])) if feas.any()
-            else math.nan,
-            "feasible_fraction": float(np.mean(feas)),
-            "phase": phase["name"],
-        })
-        if progress:
-            progress(used(), budget, best["score"], best["score"] < INFEASIBLE)
-        if stop is not None and stop.is_set():
-            raise _Stopped
-        return score
-
-    def cma_run(z_start: np.ndarray, sigma: float, n_evals: int, popsize: int, cseed: int
-                ) -> Any:
-        """CMA-ES from ``z_start`` on at most ``n_evals`` evaluations (whole generations)."""
-        import cma
-
-        phase["end"] = min(budget, used() + n_evals)
-        es = cma.CMAEvolutionStrategy(z_start, sigma, {
-            "bounds": [0.0, 1.0], "seed": cseed, "popsize": popsize, "verbose": -9,
-            "maxfevals": n_evals, "tolfun": 0.0, "tolx": 1e-9})
-        while not es.stop() and phase["end"] - used() >= popsize:
-            xs = es.ask()
-            es.tell(xs, batch(np.asarray(xs)).tolist())
-        return es
-
-    glob, local, pol = _plan(budget, prob.dim, polish)
+    search = _Search(prob, budget, progress, stop)
+    glob, _, pol = _plan(budget, prob.dim, polish)
     interrupted = False
     try:
-        batch(z0[None, :])  # the start is always a candidate, and always the first
+        search.batch(search.z0[None, :])  # the start is always a candidate, and always the first
         # global phase, then CMA-ES from the best distinct candidates with a small step (it
         # follows an active constraint boundary, which a compass search cannot), then a
         # pattern search; evaluations a phase leaves unused go to the next one
-        phase.update(name="global", end=used() + glob)
-        try:
-            if method == "de":
-                shape = _de_shape(glob, prob.dim)
-                if shape is not None:
-                    from scipy.optimize import differential_evolution
-
-                    differential_evolution(
-                        lambda x: batch(x.T), bounds=[(0.0, 1.0)] * prob.dim, vectorized=True,
-                        updating="deferred", popsize=shape[0], maxiter=shape[1], seed=seed,
-                        polish=False, tol=0.0, atol=0.0, x0=z0, init="latinhypercube",
-                        mutation=(0.5, 1.0), recombination=0.7,
-                    )
-            else:
-                popsize = max(8, 4 + 3 * prob.dim // 2)
-                es = cma_run(z0, 0.3, glob, popsize, seed + 1)
-                pool.append((math.inf, np.asarray(es.result.xfavorite)))
-        except _Spent:
-            pass
-        phase["name"] = "cmaes"
-        order = sorted(range(len(pool)), key=lambda i: pool[i][0])
-        starts = [best["z"].copy()]
-        for i in order:
-            if len(starts) >= 3:
-                break
-            cand = pool[i][1]
-            if min(np.max(np.abs(cand - z)) for z in starts) > 0.05:
-                starts.append(cand)
-        local_end = budget - pol
-        for k, zs in enumerate(starts):
-            n = (local_end - used()) // (len(starts) - k)
-            if n >= 2 * prob.dim:
-                cma_run(zs, 0.05, n, 2 * prob.dim, seed + 101 + k)
-        # polish, then spend what is left on restarts from the best: small CMA-ES, polish
-        k = 0
-        while polish:
-            before = used()
-            left = budget - used()
-            reserve = min(80 * prob.dim, left // 3) if k else left
-            if k and left - reserve >= 2 * prob.dim:
-                cma_run(best["z"].copy(), 0.02, left - reserve, 2 * prob.dim, seed + 201 + k)
-            phase.update(name="polish", end=budget)
-            best["z"], best["score"] = _pattern_search(
-                prob, best["z"], best["score"], budget - used(), batch=batch)
-            k += 1
-            if used() == before or budget - used() < 2 * prob.dim:
-                break
+        _global_phase(search, method, seed, glob)
+        _local_phase(search, seed, budget - pol)
+        if polish:
+            _polish_phase(search, seed)
     except _Stopped:
         interrupted = True
     except _Spent:
         pass
-    z_best, f_best = best["z"], best["score"]
-    seconds = time.perf_counter() - t0
+    return _finish(search, records, method, seed, name, interrupted)
+
+
+class _Search:
+    """The bookkeeping of one search: the budget, the best candidate, the global phase's pool,
+    the phase running and the history (one row per evaluated batch)."""
+
+    def __init__(self, prob: Problem, budget: int, progress: Progress | None,
+                 stop: threading.Event | None) -> None:
+        self.prob, self.budget, self.progress, self.stop = prob, budget, progress, stop
+        self.t0 = time.perf_counter()
+        self.z0 = prob.encode(
+            prob.start.tuned_vector()[[TUNED_NAMES.index(n) for n in prob.names]])[0]
+        self.hist: list[dict[str, Any]] = []
+        self.best_z, self.best_score = self.z0, math.inf
+        self.pool: list[tuple[float, np.ndarray]] = []  # (score, z) of the global phase
+        self.phase = {"name": "start", "end": budget}
+        self.first_eval = prob.evaluations
+
+    def used(self) -> int:
+        """Evaluations of this search so far."""
+        return self.prob.evaluations - self.first_eval
+
+    def batch(self, z: np.ndarray) -> np.ndarray:
+        """Score a population; never past the phase's end nor the budget (the rest: +inf)."""
+        z = np.atleast_2d(z)
+        room = min(self.phase["end"], self.budget) - self.used()
+        if room <= 0:
+            raise _Spent
+        score = np.full(len(z), math.inf)
+        n = min(len(z), room)
+        res = self.prob.evaluate(z[:n])
+        score[:n] = res["score"]
+        i = int(np.argmin(res["score"]))
+        if res["score"][i] < self.best_score:
+            self.best_z, self.best_score = z[i].copy(), float(res["score"][i])
+        if self.phase["name"] == "global":
+            self.pool.extend(zip(res["score"].tolist(), z[:n], strict=True))
+        self._record(res)
+        if self.progress:
+            self.progress(self.used(), self.budget, self.best_score,
+                          self.best_score < INFEASIBLE)
+        if self.stop is not None and self.stop.is_set():
+            raise _Stopped
+        return score
+
+    def _record(self, res: dict[str, np.ndarray]) -> None:
+        """One history row for the batch just evaluated."""
+        feas = res["feasible"]
+        best = self.best_score
+        self.hist.append({
+            "evaluations": self.used(),
+            "seconds": time.perf_counter() - self.t0,
+            "best_score": best,
+            "best_objective": best if best < INFEASIBLE else math.nan,
+            "batch_best_objective": float(np.min(res["objective"][feas])) if feas.any()
+            else math.nan,
+            "feasible_fraction": float(np.mean(feas)),
+            "phase": self.phase["name"],
+        })
+
+    def cma_run(self, z_start: np.ndarray, sigma: float, n_evals: int, popsize: int,
+                cseed: int) -> Any:
+        """CMA-ES from ``z_start`` on at most ``n_evals`` evaluations (whole generations)."""
+        import cma
+
+        self.phase["end"] = min(self.budget, self.used() + n_evals)
+        es = cma.CMAEvolutionStrategy(z_start, sigma, {
+            "bounds": [0.0, 1.0], "seed": cseed, "popsize": popsize, "verbose": -9,
+            "maxfevals": n_evals, "tolfun": 0.0, "tolx": 1e-9})
+        while not es.stop() and self.phase["end"] - self.used() >= popsize:
+            xs = es.ask()
+            es.tell(xs, self.batch(np.asarray(xs)).tolist())
+        return es
+
+
+def _global_phase(search: _Search, method: str, seed: int, glob: int) -> None:
+    """Differential evolution or CMA-ES over the whole unit cube on ``glob`` evaluations."""
+    dim = search.prob.dim
+    search.phase.update(name="global", end=search.used() + glob)
+    try:
+        if method == "de":
+            shape = _de_shape(glob, dim)
+            if shape is not None:
+                from scipy.optimize import differential_evolution
+
+                differential_evolution(
+                    lambda x: search.batch(x.T), bounds=[(0.0, 1.0)] * dim, vectorized=True,
+                    updating="deferred", popsize=shape[0], maxiter=shape[1], seed=seed,
+                    polish=False, tol=0.0, atol=0.0, x0=search.z0, init="latinhypercube",
+                    mutation=(0.5, 1.0), recombination=0.7,
+                )
+        else:
+            popsize = max(8, 4 + 3 * dim // 2)
+            es = search.cma_run(search.z0, 0.3, glob, popsize, seed + 1)
+            search.pool.append((math.inf, np.asarray(es.result.xfavorite)))
+    except _Spent:
+        pass
+
+
+def _local_starts(search: _Search) -> list[np.ndarray]:
+    """The best candidate and up to two more of the global pool, each more than 0.05 (unit
+    cube, max norm) from the starts before, best first."""
+    pool = search.pool
+    order = sorted(range(len(pool)), key=lambda i: pool[i][0])
+    starts = [search.best_z.copy()]
+    for i in order:
+        if len(starts) >= 3:
+            break
+        cand = pool[i][1]
+        if min(np.max(np.abs(cand - z)) for z in starts) > 0.05:
+            starts.append(cand)
+    return starts
+
+
+def _local_phase(search: _Search, seed: int, local_end: int) -> None:
+    """CMA-ES with a small step from each local start, sharing the evaluations up to
+    ``local_end`` evenly."""
+    search.phase["name"] = "cmaes"
+    starts = _local_starts(search)
+    dim = search.prob.dim
+    for k, zs in enumerate(starts):
+        n = (local_end - search.used()) // (len(starts) - k)
+        if n >= 2 * dim:
+            search.cma_run(zs, 0.05, n, 2 * dim, seed + 101 + k)
+
+
+def _polish_phase(search: _Search, seed: int) -> None:
+    """Pattern search from the best, then what is left on small CMA-ES restarts from the
+    best, each polished, until a polish gains nothing or the budget is spent."""
+    dim, budget = search.prob.dim, search.budget
+    k = 0
+    while True:
+        before = search.used()
+        left = budget - search.used()
+        reserve = min(80 * dim, left // 3) if k else left
+        if k and left - reserve >= 2 * dim:
+            search.cma_run(search.best_z.copy(), 0.02, left - reserve, 2 * dim, seed + 201 + k)
+        search.phase.update(name="polish", end=budget)
+        search.best_z, search.best_score = _pattern_search(
+            search.prob, search.best_z, search.best_score, budget - search.used(),
+            batch=search.batch)
+        k += 1
+        if search.used() == before or budget - search.used() < 2 * dim:
+            break
+
+
+def _finish(search: _Search, records: Sequence[FlightRecord], method: str, seed: int,
+            name: str | None, interrupted: bool) -> OptimiseResult:
+    """The result of a finished (or stopped) search: the best MTS, described, and the
+    records assessed with the start and with it."""
+    prob, used = search.prob, search.used()
+    z_best, f_best = search.best_z, search.best_score
+    seconds = time.perf_counter() - search.t0
     if f_best >= INFEASIBLE:
         if interrupted:
             raise SearchInterrupted(
-                f"interrupted after {used()} evaluations, before any MTS within the limits "
+                f"interrupted after {used} evaluations, before any MTS within the limits "
                 "was found")
         raise CuetuneError(_infeasible_message(prob, z_best))
     best_mts = prob.mts(z_best[None, :], name or f"{prob.start.name}-optimised")
     best_mts = best_mts.model_copy(update={"description": (
         f"Optimised by cuetune from {prob.start.name!r} on "
-        f"{', '.join(r.name for r in records)} ({method}, seed {seed}, {used()} "
-        f"evaluations{', interrupted' if interrupted else ''}; objective {objective} over "
-        f"{', '.join(prob.axes)}, {robust} over the records; every limit within "
+        f"{', '.join(r.name for r in records)} ({method}, seed {seed}, {used} "
+        f"evaluations{', interrupted' if interrupted else ''}; objective {prob.objective} over "
+        f"{', '.join(prob.axes)}, {prob.robust} over the records; every limit within "
         f"{100 * (1 - prob.margin):.0f} % on {_limit_words(prob)})")})
     pairs = list(zip(prob.records, prob.preps, strict=True))
     before = [assess(r, prob.start, prob.platform, axes=prob.axes, signals=False, prepared=p)
@@ -685,8 +738,8 @@ def optimise(
     after = [assess(r, best_mts, prob.platform, axes=prob.axes, signals=False, prepared=p)
              for r, p in pairs]
     return OptimiseResult(best=best_mts, start=prob.start, problem=prob,
-                          history=pd.DataFrame(hist),
-                          evaluations=used(), seconds=seconds, before=before,
+                          history=pd.DataFrame(search.hist),
+                          evaluations=used, seconds=seconds, before=before,
                           after=after, method=method, seed=seed, interrupted=interrupted)
 
 
@@ -756,21 +809,50 @@ def ladder(
     """
     if rungs < 2:
         raise CuetuneError(f"a ladder needs at least 2 rungs, got {rungs}")
-    result = None
-    if optimum is None:
-        result = optimise(records, start, platform, **optimise_kwargs)
-        optimum = result.best
-        prob = result.problem
-    else:
-        keep = {k: optimise_kwargs[k] for k in ("free", "objective", "axes", "robust", "margin",
-                                                 "bounds", "warn", "limit_quantile")
-                if k in optimise_kwargs}
-        prob = make_problem(records, start, platform, **keep)
+    prob, optimum, result = _ladder_problem(records, start, platform, optimum, optimise_kwargs)
     sel = [TUNED_NAMES.index(n) for n in prob.names]
     z0 = prob.encode(prob.start.tuned_vector()[sel])[0]
     z1 = prob.encode(optimum.tuned_vector()[sel])[0]
     alpha = np.linspace(0.0, 1.0, samples)
     zpath, res = _path(prob, z0, z1, alpha)
+    targets, step = _ladder_targets(prob, res, rungs)
+    names = LADDER_NAMES.get(rungs, tuple(f"rung-{i + 1}" for i in range(rungs)))
+    # each rung: the first feasible crossing of its target after the rung before, bisected
+    # until the objective is within LADDER_TOLERANCE of a step from the target
+    picks: list[tuple[float, dict[str, float], np.ndarray]] = [
+        (0.0, _row(res, 0), zpath[0])]
+    for tgt in targets[1:-1]:
+        prev = (picks[-1][0], picks[-1][1]["objective"])
+        picks.append(_rung_on_path(prob, z0, z1, alpha, zpath, res, prev, float(tgt),
+                                   abs(step) * LADDER_TOLERANCE))
+    picks.append((1.0, _row(res, samples - 1), zpath[-1]))
+    out = []
+    rows = []
+    for i, (pick, nm) in enumerate(zip(picks, names, strict=True)):
+        mts, row = _rung(prob, optimum, rungs, i, pick, nm, float(targets[i]), step)
+        out.append(mts)
+        rows.append(row)
+    return out, pd.DataFrame(rows), result
+
+
+def _ladder_problem(records: Sequence[FlightRecord], start: MotionTuningSet | str,
+                    platform: Platform | str, optimum: MotionTuningSet | None,
+                    optimise_kwargs: dict[str, Any]
+                    ) -> tuple[Problem, MotionTuningSet, OptimiseResult | None]:
+    """The ladder's problem and optimum: optimised here (``optimum`` None) or as given."""
+    if optimum is None:
+        result = optimise(records, start, platform, **optimise_kwargs)
+        return result.problem, result.best, result
+    keep = {k: optimise_kwargs[k] for k in ("free", "objective", "axes", "robust", "margin",
+                                             "bounds", "warn", "limit_quantile")
+            if k in optimise_kwargs}
+    return make_problem(records, start, platform, **keep), optimum, None
+
+
+def _ladder_targets(prob: Problem, res: dict[str, np.ndarray], rungs: int
+                    ) -> tuple[np.ndarray, float]:
+    """The rungs' evenly spaced objective targets and the step between two, once both ends
+    of the path are checked to be feasible and the optimum better than the start."""
     feas = res["feasible"]
     if not feas[0] or not feas[-1]:
         which = "start" if not feas[0] else "optimum"
@@ -786,41 +868,34 @@ def ladder(
             f"ladder: the optimum ({v[-1]:.4g} {prob.objective_unit}) is no better than the "
             f"start ({v[0]:.4g}); nothing to spread the rungs over"
         )
-    names = LADDER_NAMES.get(rungs, tuple(f"rung-{i + 1}" for i in range(rungs)))
-    # each rung: the first feasible crossing of its target after the rung before, bisected
-    # until the objective is within LADDER_TOLERANCE of a step from the target
-    picks: list[tuple[float, dict[str, float], np.ndarray]] = [
-        (0.0, _row(res, 0), zpath[0])]
-    for tgt in targets[1:-1]:
-        prev = (picks[-1][0], picks[-1][1]["objective"])
-        picks.append(_rung_on_path(prob, z0, z1, alpha, zpath, res, prev, float(tgt),
-                                   abs(step) * LADDER_TOLERANCE))
-    picks.append((1.0, _row(res, samples - 1), zpath[-1]))
-    out = []
-    rows = []
-    kind = vmpe_kind(prob.axes)
-    for i, ((a, r, z), nm) in enumerate(zip(picks, names, strict=True)):
-        mts = prob.mts(z[None, :], nm)
-        scaled = (f", free gains x {r['gain_scale']:.4f} to stay inside the limits"
-                  if r["gain_scale"] < 1.0 else "")
-        mts = mts.model_copy(update={"description": (
-            f"Rung {i + 1} of {rungs} from {prob.start.name} to {optimum.name} "
-            f"(path fraction {a:.4f}{scaled}; free {', '.join(prob.names)}); {prob.objective_key} "
-            f"over {', '.join(prob.axes)} {r['objective']:.4g} {prob.objective_unit} "
-            f"({prob.robust} over {len(prob.preps)} records)")})
-        out.append(mts)
-        rows.append({"rung": i + 1, "name": nm, "path_fraction": float(a),
-                     "gain_scale": r["gain_scale"],
-                     "objective": r["objective"], "target": float(targets[i]),
-                     "objective_key": prob.objective_key, "objective_unit": prob.objective_unit,
-                     "vmpe_kind": kind,
-                     # + 0.0: a rung on its target over a falling step is -0.0 otherwise
-                     "spacing_error": (r["objective"] - float(targets[i])) / step + 0.0
-                     if step != 0 else 0.0,
-                     "vmpe_nrmse_percent": r["vmpe"],
-                     "correlation_mean": r["correlation"],
-                     "worst_limit_use_percent": 100.0 * r["use"]})
-    return out, pd.DataFrame(rows), result
+    return targets, step
+
+
+def _rung(prob: Problem, optimum: MotionTuningSet, rungs: int, i: int,
+          pick: tuple[float, dict[str, float], np.ndarray], nm: str, target: float,
+          step: float) -> tuple[MotionTuningSet, dict[str, Any]]:
+    """Rung ``i``'s MTS (described) and its row of the ladder's table."""
+    a, r, z = pick
+    mts = prob.mts(z[None, :], nm)
+    scaled = (f", free gains x {r['gain_scale']:.4f} to stay inside the limits"
+              if r["gain_scale"] < 1.0 else "")
+    mts = mts.model_copy(update={"description": (
+        f"Rung {i + 1} of {rungs} from {prob.start.name} to {optimum.name} "
+        f"(path fraction {a:.4f}{scaled}; free {', '.join(prob.names)}); {prob.objective_key} "
+        f"over {', '.join(prob.axes)} {r['objective']:.4g} {prob.objective_unit} "
+        f"({prob.robust} over {len(prob.preps)} records)")})
+    row = {"rung": i + 1, "name": nm, "path_fraction": float(a),
+           "gain_scale": r["gain_scale"],
+           "objective": r["objective"], "target": target,
+           "objective_key": prob.objective_key, "objective_unit": prob.objective_unit,
+           "vmpe_kind": vmpe_kind(prob.axes),
+           # + 0.0: a rung on its target over a falling step is -0.0 otherwise
+           "spacing_error": (r["objective"] - target) / step + 0.0
+           if step != 0 else 0.0,
+           "vmpe_nrmse_percent": r["vmpe"],
+           "correlation_mean": r["correlation"],
+           "worst_limit_use_percent": 100.0 * r["use"]}
+    return mts, row
 
 
 def _row(res: dict[str, np.ndarray], j: int) -> dict[str, float]:
