@@ -12,6 +12,14 @@ not (``CPU s/wall s`` says how many cores the run really got).
 ``--deck`` also flies one deck landing in this process and assesses it, the per-case costs a
 10,000-case estimate needs (docs/campaign.md).
 
+Two costs bound the ratio and are printed: the client's CPU per flight (``client CPU
+s/flight``: receiving the results, writing the parts, and the Dask scheduler, which a
+LocalCluster runs in the client; it shares the 2 cores with the workers), and the extra CPU of
+a process's first flight (``first flight extra``, measured in a fresh process: per-process
+caches of the scenario, e.g. the rate-derivative identification and the turbulence spectra,
+that every worker fills once). With ``n`` flights of ``T`` CPU s each and a first-flight
+extra ``W``, 2 workers can reach at most ``(W + n T) / (W + n T / 2)`` of one worker.
+
 Usage::
 
     python benchmarks/bench_campaign.py [--flights 8] [--duration 30] [--deck] [--json]
@@ -48,16 +56,47 @@ def _run(spec, workers: int | None, tmp: Path) -> dict:
         warm = ({} if workers is None else
                 eng.client.run(lambda dask_worker: getattr(dask_worker,
                                                            "cuetune_warm_up_s", None)))
-        cpu0 = _cpu(eng)
+        cpu0, client0 = _cpu(eng), time.process_time()
         res = run_campaign(spec, tmp / f"w{workers}", engine=eng)
         cpu_s = _cpu(eng) - cpu0
+        client_s = time.process_time() - client0
         rss = ([_rss_mb()] if workers is None else list(eng.client.run(_rss_mb).values()))
     assert res.complete and res.flown == len(spec.groups[0].seed_list)
     return {"workers": workers or 0, "flights": res.flown, "seconds": res.seconds,
             "flights_per_s": res.flown / res.seconds, "start_s": start_s,
             "warm_up_s": sorted(v for v in warm.values() if v is not None),
             "peak_rss_mb": max(rss), "cpu_s": cpu_s,
-            "cpu_s_per_flight": cpu_s / res.flown, "parallelism": cpu_s / res.seconds}
+            "cpu_s_per_flight": cpu_s / res.flown, "parallelism": cpu_s / res.seconds,
+            "client_cpu_s_per_flight": (0.0 if workers is None else client_s / res.flown)}
+
+
+_FIRST_FLIGHT = r"""
+import json, sys, time
+from cuetune.campaign.engine import warm_up
+from cuetune.campaign import FlightCase
+warm_up()
+cpu = []
+for seed in (0, 1, 2):
+    case = FlightCase.make("hover", seed=seed, wind_kt=20, duration_s=float(sys.argv[1]))
+    c0 = time.process_time()
+    case.fly()
+    cpu.append(time.process_time() - c0)
+print(json.dumps(cpu))
+"""
+
+
+def _first_flight(duration_s: float) -> dict:
+    """CPU s of a fresh process's first three hovers (after the warm-up): the first one's
+    extra over the later ones is what every worker pays once."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _FIRST_FLIGHT, str(duration_s)],
+                         capture_output=True, text=True, check=True)
+    cpu = json.loads(out.stdout.strip().splitlines()[-1])
+    later = min(cpu[1:])
+    return {"first_flight_cpu_s": cpu[0], "later_flight_cpu_s": later,
+            "first_flight_extra_cpu_s": cpu[0] - later}
 
 
 def _cpu(eng: Engine) -> float:
@@ -116,10 +155,13 @@ def main() -> None:
         rows = [_run(spec, w, Path(d)) for w in (None, 1, 2)]
     load_after = os.getloadavg()
     by = {r["workers"]: r for r in rows}
+    first = _first_flight(args.duration)
+    n, t, w = args.flights, first["later_flight_cpu_s"], first["first_flight_extra_cpu_s"]
     out = {"flights": args.flights, "duration_s": args.duration, "runs": rows,
            "ratio_2_vs_1": by[2]["flights_per_s"] / by[1]["flights_per_s"],
            "ratio_1_vs_serial": by[1]["flights_per_s"] / by[0]["flights_per_s"],
-           "cores": os.cpu_count(), "load_before": load_before, "load_after": load_after}
+           "cores": os.cpu_count(), "load_before": load_before, "load_after": load_after,
+           **first, "ratio_bound_first_flight": (w + n * t) / (w + n * t / 2)}
     if args.deck:
         out.update(_deck_costs())
     if args.json:
@@ -129,16 +171,21 @@ def main() -> None:
           f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after")
     print(f"{'engine':>10s} {'flights/s':>10s} {'s/flight':>9s} {'start s':>8s} "
           f"{'warm-up s':>14s} {'peak RSS MB':>12s} {'CPU s/flight':>13s} "
-          f"{'CPU s/wall s':>13s}")
+          f"{'CPU s/wall s':>13s} {'client CPU s/flight':>20s}")
     for r in rows:
         name = "serial" if r["workers"] == 0 else f"{r['workers']} worker" + "s" * (
             r["workers"] > 1)
         warm = ", ".join(f"{w:.1f}" for w in r["warm_up_s"]) or "-"
         print(f"{name:>10s} {r['flights_per_s']:10.3f} {1 / r['flights_per_s']:9.2f} "
               f"{r['start_s']:8.1f} {warm:>14s} {r['peak_rss_mb']:12.0f} "
-              f"{r['cpu_s_per_flight']:13.2f} {r['parallelism']:13.2f}")
+              f"{r['cpu_s_per_flight']:13.2f} {r['parallelism']:13.2f} "
+              f"{r['client_cpu_s_per_flight']:20.3f}")
     print(f"2 workers / 1 worker: {out['ratio_2_vs_1']:.2f} (target >= 1.7); "
           f"1 worker / serial: {out['ratio_1_vs_serial']:.2f}")
+    print(f"first flight of a process: {out['first_flight_cpu_s']:.2f} CPU s, later ones "
+          f"{out['later_flight_cpu_s']:.2f} (extra {out['first_flight_extra_cpu_s']:.2f} per "
+          f"worker): 2 workers at most {out['ratio_bound_first_flight']:.2f}x one worker "
+          f"for {args.flights} flights")
     if args.deck:
         print(f"deck landing ({out['deck_landing_record_s']:.0f} s record): flown in "
               f"{out['deck_landing_fly_s']:.2f} s ({out['deck_landing_fly_cpu_s']:.2f} CPU s), "

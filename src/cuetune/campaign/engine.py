@@ -140,8 +140,11 @@ class Engine:
                 n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                 dashboard_address=":0",  # a free port: no clash with a running cluster
                 silence_logs=logging.ERROR,
-                # one numba thread per worker: the workers are the parallelism
-                env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
+                # one numba thread and one kernel thread (cuetune.kernel.THREADS) per
+                # worker: the workers are the parallelism (an optimisation group's batches
+                # would otherwise run two kernel threads in each of the workers)
+                env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                     "CUETUNE_THREADS": "1"})
             self.client = Client(self.cluster, timeout=self.timeout_s)
         else:
             address = str(self.scheduler)
