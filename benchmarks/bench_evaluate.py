@@ -13,6 +13,9 @@
   chain of this size could reach. ``ratio_vs_fused`` is the kernel's throughput over the fused
   loop's (issue 19 asks for at least 1/3), from wall-clock time; ``ratio_vs_fused_cpu`` the
   same from the process's CPU time, which other processes on a shared machine disturb less.
+  ``*_score`` are the same for the scoring loop the optimiser runs
+  (``evaluate_batch(..., counts=False)``: every sum, minimum and maximum, no counts of samples
+  beyond a limit).
 
 Usage::
 
@@ -109,8 +112,13 @@ def main(argv: list[str] | None = None) -> dict:
         first_call_s = time.perf_counter() - t0
         fused_batch(params[:2], prep)
         # interleaved, so that a change in the machine's load affects both alike
-        batch_s = fused_s = batch_cpu = fused_cpu = float("inf")
+        batch_s = fused_s = batch_cpu = fused_cpu = score_s = score_cpu = float("inf")
+        K.evaluate_batch(params[:2], prep, counts=False)
         for _ in range(3):
+            score_s = min(score_s, _best(
+                lambda: K.evaluate_batch(params, prep, counts=False), 1))
+            score_cpu = min(score_cpu, _best(
+                lambda: K.evaluate_batch(params, prep, counts=False), 1, time.process_time))
             batch_s = min(batch_s, _best(lambda: K.evaluate_batch(params, prep), 1))
             fused_s = min(fused_s, _best(lambda: fused_batch(params, prep), 1))
             batch_cpu = min(batch_cpu, _best(lambda: K.evaluate_batch(params, prep), 1,
@@ -150,6 +158,9 @@ def main(argv: list[str] | None = None) -> dict:
         * K.THREADS,
         "ratio_vs_fused": fused_s / batch_s,
         "ratio_vs_fused_cpu": fused_cpu / batch_cpu,
+        "score_evals_per_s": args.candidates / score_s,
+        "ratio_vs_fused_score": fused_s / score_s,
+        "ratio_vs_fused_cpu_score": fused_cpu / score_cpu,
     }
     if args.json:
         print(json.dumps(res, indent=2))

@@ -8,7 +8,8 @@ references, measured in the same run on the same records and on a population-siz
 random candidates:
 
 * ``kernel_s``: the time the compiled chain alone needs for the optimisation's record-
-  evaluations (:func:`cuetune.kernel.evaluate_batch`'s throughput times their number), so that
+  evaluations (:func:`cuetune.kernel.evaluate_batch`'s throughput without counts, the loop the
+  optimiser runs, times their number), so that
   ``optimise_s - kernel_s`` is what the optimiser, preparation and polish add;
 * ``fused_s``: the same number of record-evaluations through the fused linear loop
   (:mod:`fused_linear`), what a kernel at a linear chain's roofline would take.
@@ -106,7 +107,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         n_rec_evals = res.evaluations * k
         samples = sum(p.n for p in preps[:k]) / k
         sub_preps = preps[:k]
-        kern = _rate(lambda ps=sub_preps: [K.evaluate_batch(params, p) for p in ps], batch * k)
+        kern = _rate(lambda ps=sub_preps: [K.evaluate_batch(params, p, counts=False)
+                                           for p in ps], batch * k)
         fused = _rate(lambda ps=sub_preps: [fused_batch(params, p) for p in ps], batch * k)
         rows.append({
             "records": k,

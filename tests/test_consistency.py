@@ -153,3 +153,21 @@ def test_every_metric_sum_matches_the_single_runs_signals() -> None:
         assert np.array_equal(m[K.M_LEG_MAX:K.M_LEG_MAX + 6], lg.max(axis=0))
         n_leg = np.any((lg < narrow.leg_min) | (lg > narrow.leg_max), axis=1).sum()
         assert m[K.M_N_LEG] == n_leg and (i > 0 or 0 < n_leg < prep.n)
+
+
+def test_scoring_loop_without_counts_keeps_every_other_slot() -> None:
+    """``evaluate_batch(counts=False)`` (the optimiser's loop) is a separately compiled copy of
+    the lane loop: every slot but the counts equals the full loop's bit for bit (sums, minima,
+    maxima: what a score is made of), the counts are NaN, not a plausible zero."""
+    arr = _flight(1200, seed=5)
+    prep, _ = run(arr, BASE)
+    params = np.array([m.to_params() for m in _candidates(9, seed=4)])  # two blocks
+    full = K.evaluate_batch(params, prep)
+    score = K.evaluate_batch(params, prep, counts=False)
+    other = np.setdiff1d(np.arange(K.N_METRIC), K.COUNT_SLOTS)
+    assert np.array_equal(score[:, other], full[:, other])
+    assert np.isnan(score[:, K.COUNT_SLOTS]).all()
+    assert np.isfinite(full[:, K.COUNT_SLOTS]).all() and full[:, K.M_N_THR:K.M_N_THR + 6].any()
+    a, b = M.summarise_sums(full, prep), M.summarise_sums(score, prep)
+    assert np.array_equal(M.worst_margin(a), M.worst_margin(b))
+    assert np.array_equal(a["vmpe_nrmse_percent"], b["vmpe_nrmse_percent"], equal_nan=True)

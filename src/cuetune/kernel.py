@@ -537,8 +537,9 @@ def _leg2(px: float, py: float, pz: float, lis: tuple, geo: tuple, i: int) -> fl
 
 @nb.njit(forceinline=True, **_JIT)
 def _acc_axis(ws: np.ndarray, l: int, j: int, init: bool, an: float, a0: float, s_raw: float,
-              thr: float) -> None:
-    """Perceived-error sums of axis ``j`` (``M_SSE``, ``M_SUM_*``, ``M_N_THR``).
+              thr: float, counts: bool) -> None:
+    """Perceived-error sums of axis ``j`` (``M_SSE``, ``M_SUM_*``, and ``M_N_THR`` if
+    ``counts``).
 
     The signals are summed shifted by their first sample (``M_S0``, set at ``init``), so that
     variances do not cancel (heave carries a -0.4 g bias).
@@ -554,7 +555,9 @@ def _acc_axis(ws: np.ndarray, l: int, j: int, init: bool, an: float, a0: float, 
     _put(ws, m + M_SUM_S + j, l, _ld(ws, m + M_SUM_S + j, l) + s)
     _put(ws, m + M_SUM_SS + j, l, _ld(ws, m + M_SUM_SS + j, l) + s * s)
     _put(ws, m + M_SUM_AS + j, l, _ld(ws, m + M_SUM_AS + j, l) + a * s)
-    _put(ws, m + M_N_THR + j, l, _ld(ws, m + M_N_THR + j, l) + (1.0 if abs(e) > thr else 0.0))
+    if counts:
+        _put(ws, m + M_N_THR + j, l,
+             _ld(ws, m + M_N_THR + j, l) + (1.0 if abs(e) > thr else 0.0))
 
 
 @nb.njit(forceinline=True, **_JIT)
@@ -659,9 +662,9 @@ def stroke_limits_sq(leg_min: np.ndarray, leg_max: np.ndarray) -> tuple[np.ndarr
 
 
 @nb.njit(forceinline=True, **_JIT)
-def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, uin: tuple, ac: tuple, ac0: tuple,
-          oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float
-          ) -> None:
+def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tuple, ac: tuple,
+          ac0: tuple, oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float,
+          g: float) -> None:
     """One sample of lane ``l``: CWA, simulator kinematics, hexapod legs, simulator perception
     and the metric sums.
 
@@ -673,7 +676,9 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, uin: tuple, ac: tuple,
     aliasing. The body is straight-line: ``init`` (block-uniform) only selects, every load is
     unconditional, so that the lane loop vectorises without masked loads or stores; the
     values stay in registers from the filters to the sums. ``outs`` (a constant in each copy
-    of the lane loop) stores the ``O_*`` outputs; the scoring loop leaves them out.
+    of the lane loop) stores the ``O_*`` outputs; the scoring loop leaves them out. Without
+    ``counts`` the samples beyond a limit or threshold are not counted (``M_N_*`` slots left
+    as they are): an optimiser's score needs none of them.
     """
     fxi, fyi, fzi, pin, qin, rin, pdin, qdin, rdin = uin
     cl, ck = W_CF + C_LIM_LEVEL, W_CF + C_LIM_KIND
@@ -874,12 +879,12 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, uin: tuple, ac: tuple,
         _put(ws, o + O_LEG + 5, l, math.sqrt(lg5))
 
     # ----- metric sums (the values are still in registers)
-    _acc_axis(ws, l, 0, init, ac[0], ac0[0], pf0, lim[48])
-    _acc_axis(ws, l, 1, init, ac[1], ac0[1], pf1, lim[49])
-    _acc_axis(ws, l, 2, init, ac[2], ac0[2], pf2, lim[50])
-    _acc_axis(ws, l, 3, init, ac[3], ac0[3], pw0, lim[51])
-    _acc_axis(ws, l, 4, init, ac[4], ac0[4], pw1, lim[52])
-    _acc_axis(ws, l, 5, init, ac[5], ac0[5], pw2, lim[53])
+    _acc_axis(ws, l, 0, init, ac[0], ac0[0], pf0, lim[48], counts)
+    _acc_axis(ws, l, 1, init, ac[1], ac0[1], pf1, lim[49], counts)
+    _acc_axis(ws, l, 2, init, ac[2], ac0[2], pf2, lim[50], counts)
+    _acc_axis(ws, l, 3, init, ac[3], ac0[3], pw0, lim[51], counts)
+    _acc_axis(ws, l, 4, init, ac[4], ac0[4], pw1, lim[52], counts)
+    _acc_axis(ws, l, 5, init, ac[5], ac0[5], pw2, lim[53], counts)
     # envelope, in the order of out[0:18]: (pos, vel, acc) x (surge, sway, heave), then
     # (angle, rate, acceleration) x (roll, pitch, yaw)
     be = _acc_env(ws, l, 0, px, lim, 0.0)
@@ -906,8 +911,9 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, uin: tuple, ac: tuple,
     bl = _acc_leg(ws, l, 3, lg3, lim, bl)
     bl = _acc_leg(ws, l, 4, lg4, lim, bl)
     bl = _acc_leg(ws, l, 5, lg5, lim, bl)
-    _put(ws, W_M + M_N_ENV, l, _ld(ws, W_M + M_N_ENV, l) + be)
-    _put(ws, W_M + M_N_LEG, l, _ld(ws, W_M + M_N_LEG, l) + bl)
+    if counts:  # (else the exceedance flags above are dead code: compiled away)
+        _put(ws, W_M + M_N_ENV, l, _ld(ws, W_M + M_N_ENV, l) + be)
+        _put(ws, W_M + M_N_LEG, l, _ld(ws, W_M + M_N_LEG, l) + bl)
 
 
 @nb.njit(**_JIT)
@@ -924,20 +930,21 @@ def _tanh_prepass(ws: np.ndarray, inp: np.ndarray, n: int, g: float) -> None:
 
 
 @nb.njit(forceinline=True, **_JIT)
-def _lanes(ws: np.ndarray, init: bool, outs: bool, uin: tuple, ac: tuple, ac0: tuple,
-           oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float
-           ) -> None:
-    """The loop over the lanes of a block (inlined, so that constant ``init``, ``outs`` fold)."""
+def _lanes(ws: np.ndarray, init: bool, outs: bool, counts: bool, uin: tuple, ac: tuple,
+           ac0: tuple, oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float,
+           g: float) -> None:
+    """The loop over the lanes of a block (inlined, so that the constant flags fold)."""
     for l in range(LANES):
-        _lane(ws, l, init, outs, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
+        _lane(ws, l, init, outs, counts, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
 
 
 @nb.njit(forceinline=True, **_JIT)
-def _sample(ws: np.ndarray, inp: np.ndarray, n: int, init: bool, outs: bool, ac: tuple,
-            ac0: tuple, oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float,
-            g: float, has_tanh: bool) -> None:
+def _sample(ws: np.ndarray, inp: np.ndarray, n: int, init: bool, outs: bool, counts: bool,
+            ac: tuple, ac0: tuple, oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple,
+            dt: float, g: float, has_tanh: bool) -> None:
     """Advance a block of LANES candidates by one sample and add it to the metric sums (the
-    only implementation; inlined into its callers with constant ``init`` and ``outs``).
+    only implementation; inlined into its callers with constant ``init``, ``outs`` and
+    ``counts``, see :func:`_lane`).
 
     Parameters
     ----------
@@ -956,7 +963,7 @@ def _sample(ws: np.ndarray, inp: np.ndarray, n: int, init: bool, outs: bool, ac:
     uin = to_fixed_tuple(inp[n], N_IN)
     if has_tanh:
         _tanh_prepass(ws, inp, n, g)
-    _lanes(ws, init, outs, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
+    _lanes(ws, init, outs, counts, uin, ac, ac0, oto, can, rz3, geo, lim, dt, g)
 
 
 @nb.njit(**_JIT)
@@ -970,9 +977,11 @@ def _step(ws: np.ndarray, inp: np.ndarray, n: int, init: bool, ac: tuple, ac0: t
     mask the loads and stores it guards).
     """
     if init:
-        _sample(ws, inp, n, True, True, ac, ac0, oto, can, rz3, geo, lim, dt, g, has_tanh)
+        _sample(ws, inp, n, True, True, True, ac, ac0, oto, can, rz3, geo, lim, dt, g,
+                has_tanh)
     else:
-        _sample(ws, inp, n, False, True, ac, ac0, oto, can, rz3, geo, lim, dt, g, has_tanh)
+        _sample(ws, inp, n, False, True, True, ac, ac0, oto, can, rz3, geo, lim, dt, g,
+                has_tanh)
 
 
 # =============================================================================================
@@ -1043,7 +1052,7 @@ def _evaluate_blocks(params: np.ndarray, pc: np.ndarray, inp: np.ndarray, perc_a
                      dt: float, g: float, base: np.ndarray, top: np.ndarray, r_z: np.ndarray,
                      env_lo: np.ndarray, env_hi: np.ndarray, leg_min: np.ndarray,
                      leg_max: np.ndarray, thr: np.ndarray, sig: np.ndarray, metrics: np.ndarray,
-                     b0: int, b1: int) -> None:
+                     b0: int, b1: int, counts: bool) -> None:
     """Blocks ``b0 <= b < b1`` of P candidates: metric sums into ``metrics`` ``(P, N_METRIC)``;
     with ``sig`` of shape ``(P, N, N_OUT)`` every output signal too (``(0, 0, 0)``: none).
     ``leg_min``, ``leg_max`` are the stroke ends squared (:func:`stroke_limits_sq`) [m²].
@@ -1069,33 +1078,40 @@ def _evaluate_blocks(params: np.ndarray, pc: np.ndarray, inp: np.ndarray, perc_a
         _reset_metrics(ws)
         if n_samp > 0:
             _run_block(ws, inp, perc_ac, ac0, oto, can, rz3, geo, lim, dt, g, has_tanh, sig,
-                       first, live, want_sig)
+                       first, live, want_sig, counts)
         _block_metrics(ws, metrics, first, live)
 
 
 @nb.njit(**_JIT)
 def _run_block(ws: np.ndarray, inp: np.ndarray, perc_ac: np.ndarray, ac0: tuple, oto: tuple,
                can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float, g: float,
-               has_tanh: bool, sig: np.ndarray, first: int, live: int, want_sig: bool) -> None:
+               has_tanh: bool, sig: np.ndarray, first: int, live: int, want_sig: bool,
+               counts: bool) -> None:
     """Every sample of one block (``N >= 1``): the first (``init``), then the rest, with the
-    outputs copied into ``sig[first:first+live]`` if ``want_sig``, else without them.
+    outputs copied into ``sig[first:first+live]`` if ``want_sig``, else without them (and
+    without the ``M_N_*`` counts unless ``counts``).
 
-    The sample loop is compiled here with the step inlined (three copies of the lane loop,
+    The sample loop is compiled here with the step inlined (four copies of the lane loop,
     each with constant flags), so that the uniform tuples are broadcast to the lanes once per
     block rather than once per sample.
     """
-    _sample(ws, inp, 0, True, True, to_fixed_tuple(perc_ac[0], 6), ac0, oto, can, rz3, geo,
-            lim, dt, g, has_tanh)
+    _sample(ws, inp, 0, True, True, True, to_fixed_tuple(perc_ac[0], 6), ac0, oto, can, rz3,
+            geo, lim, dt, g, has_tanh)
+    n_samp = inp.shape[0]
     if want_sig:
         _copy_outputs(ws, sig, first, live, 0)
-        for n in range(1, inp.shape[0]):
-            _sample(ws, inp, n, False, True, to_fixed_tuple(perc_ac[n], 6), ac0, oto, can,
-                    rz3, geo, lim, dt, g, has_tanh)
+        for n in range(1, n_samp):
+            _sample(ws, inp, n, False, True, True, to_fixed_tuple(perc_ac[n], 6), ac0, oto,
+                    can, rz3, geo, lim, dt, g, has_tanh)
             _copy_outputs(ws, sig, first, live, n)
+    elif counts:
+        for n in range(1, n_samp):
+            _sample(ws, inp, n, False, False, True, to_fixed_tuple(perc_ac[n], 6), ac0, oto,
+                    can, rz3, geo, lim, dt, g, has_tanh)
     else:
-        for n in range(1, inp.shape[0]):
-            _sample(ws, inp, n, False, False, to_fixed_tuple(perc_ac[n], 6), ac0, oto, can,
-                    rz3, geo, lim, dt, g, has_tanh)
+        for n in range(1, n_samp):
+            _sample(ws, inp, n, False, False, False, to_fixed_tuple(perc_ac[n], 6), ac0, oto,
+                    can, rz3, geo, lim, dt, g, has_tanh)
 
 
 @nb.njit(forceinline=True, **_JIT)
@@ -1244,7 +1260,12 @@ THREADS = max(1, int(os.environ.get("CUETUNE_THREADS", os.cpu_count() or 1)))
 _POOL: ThreadPoolExecutor | None = None
 
 
-def _batch(params: np.ndarray, prep: Prepared, sig: np.ndarray) -> np.ndarray:
+#: the metric slots that ``evaluate_batch(..., counts=False)`` leaves uncounted (NaN)
+COUNT_SLOTS = np.r_[M_N_ENV, M_N_LEG, M_N_THR:M_N_THR + 6]
+
+
+def _batch(params: np.ndarray, prep: Prepared, sig: np.ndarray, counts: bool = True
+           ) -> np.ndarray:
     global _POOL
     n_blk = (params.shape[0] + LANES - 1) // LANES
     metrics = np.empty((params.shape[0], N_METRIC))
@@ -1253,12 +1274,12 @@ def _batch(params: np.ndarray, prep: Prepared, sig: np.ndarray) -> np.ndarray:
             prep.thresholds, sig, metrics)
     n_thr = min(THREADS, n_blk)
     if n_thr <= 1:
-        _evaluate_blocks(*args, 0, n_blk)
-        return metrics
+        _evaluate_blocks(*args, 0, n_blk, counts)
+        return _uncounted(metrics, counts)
     if _POOL is None:
         _POOL = ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="cuetune-kernel")
     edges = np.linspace(0, n_blk, n_thr + 1).round().astype(int)
-    jobs = [_POOL.submit(_evaluate_blocks, *args, int(a), int(b))
+    jobs = [_POOL.submit(_evaluate_blocks, *args, int(a), int(b), counts)
             for a, b in zip(edges[:-1], edges[1:], strict=True)]
     try:
         for job in jobs:
@@ -1270,12 +1291,25 @@ def _batch(params: np.ndarray, prep: Prepared, sig: np.ndarray) -> np.ndarray:
             job.cancel()
         wait(jobs)
         raise
+    return _uncounted(metrics, counts)
+
+
+def _uncounted(metrics: np.ndarray, counts: bool) -> np.ndarray:
+    if not counts:
+        metrics[:, COUNT_SLOTS] = np.nan  # not counted: NaN, never a plausible zero
     return metrics
 
 
-def evaluate_batch(params: np.ndarray, prep: Prepared) -> np.ndarray:
-    """Metric sums of P candidate MTSs on one record: ``(P, N_METRIC)``, parallel over P."""
-    return _batch(check_params(np.atleast_2d(params)), prep, _NO_SIGNALS)
+def evaluate_batch(params: np.ndarray, prep: Prepared, counts: bool = True) -> np.ndarray:
+    """Metric sums of P candidate MTSs on one record: ``(P, N_METRIC)``, parallel over P.
+
+    ``counts=False`` (an optimiser's score: the sums, minima and maxima only) leaves out the
+    counts of samples beyond a limit or above a threshold, which the loop then does not
+    compute: their slots (:data:`COUNT_SLOTS`, so the ``*_time_beyond_s`` and
+    ``time_above_threshold_s`` of :func:`cuetune.metrics.summarise_sums`) are NaN; every
+    other slot is the same, bit for bit.
+    """
+    return _batch(check_params(np.atleast_2d(params)), prep, _NO_SIGNALS, counts)
 
 
 def run(params: np.ndarray, prep: Prepared) -> tuple[np.ndarray, np.ndarray]:

@@ -222,7 +222,8 @@ class Problem:
         key = self.objective_key
         objs, uses, vmpes, rhos = [], [], [], []
         for prep in self.preps:
-            s = summarise_sums(K.evaluate_batch(params, prep), prep, self.axes)
+            # (the score needs no counts of samples beyond a limit: the faster loop)
+            s = summarise_sums(K.evaluate_batch(params, prep, counts=False), prep, self.axes)
             objs.append(s[key])
             uses.append(worst_margin(s))
             vmpes.append(s["vmpe_nrmse_percent"])
