@@ -171,3 +171,15 @@ def test_scoring_loop_without_counts_keeps_every_other_slot() -> None:
     a, b = M.summarise_sums(full, prep), M.summarise_sums(score, prep)
     assert np.array_equal(M.worst_margin(a), M.worst_margin(b))
     assert np.array_equal(a["vmpe_nrmse_percent"], b["vmpe_nrmse_percent"], equal_nan=True)
+
+
+def test_several_records_in_one_call_equal_one_call_each() -> None:
+    """:func:`K.evaluate_records` shares the threads between the records' blocks: each
+    record's sums must equal its own :func:`K.evaluate_batch` bit for bit, in record order."""
+    preps = [run(_flight(900, seed=s), BASE)[0] for s in (21, 22, 23)]
+    params = np.array([m.to_params() for m in _candidates(10, seed=6)])  # 11: two blocks
+    got = K.evaluate_records(params, preps, counts=False)
+    assert len(got) == 3
+    for prep, m in zip(preps, got, strict=True):
+        assert np.array_equal(m, K.evaluate_batch(params, prep, counts=False), equal_nan=True)
+    assert not np.array_equal(got[0], got[1], equal_nan=True)  # the records differ

@@ -4,7 +4,8 @@ One per-sample step function (:func:`_step`, a block of ``LANES`` candidates in 
 the only implementation of the dynamics. It is called by
 
 * :func:`evaluate_batch`, P candidate MTSs on one record, metric sums only, the blocks split
-  over threads (the compiled loop runs without the GIL);
+  over threads (the compiled loop runs without the GIL); :func:`evaluate_records` the same on
+  several records in one call; ``counts=False`` runs the scoring copy of the loop;
 * :func:`run` / :func:`run_single`, one MTS, every signal (the same compiled loop);
 * :class:`Streamer`, one sample at a time (for a real-time drive).
 
@@ -1266,21 +1267,32 @@ COUNT_SLOTS = np.r_[M_N_ENV, M_N_LEG, M_N_THR:M_N_THR + 6]
 
 def _batch(params: np.ndarray, prep: Prepared, sig: np.ndarray, counts: bool = True
            ) -> np.ndarray:
+    return _batches(params, [prep], [sig], counts)[0]
+
+
+def _batches(params: np.ndarray, preps: list[Prepared], sigs: list[np.ndarray],
+             counts: bool) -> list[np.ndarray]:
+    """The candidates on every record, the blocks of all records split over the threads in
+    one go (no barrier between two records); one metric array per record."""
     global _POOL
     n_blk = (params.shape[0] + LANES - 1) // LANES
-    metrics = np.empty((params.shape[0], N_METRIC))
-    args = (params, prep.perc_coef, prep.inputs, prep.perceived, prep.dt, prep.g, prep.base,
-            prep.top, prep.r_z, prep.env_lo, prep.env_hi, *prep.stroke_sq,
-            prep.thresholds, sig, metrics)
-    n_thr = min(THREADS, n_blk)
+    out, jobs_args = [], []
+    for prep, sig in zip(preps, sigs, strict=True):
+        metrics = np.empty((params.shape[0], N_METRIC))
+        out.append(metrics)
+        jobs_args.append((params, prep.perc_coef, prep.inputs, prep.perceived, prep.dt, prep.g,
+                          prep.base, prep.top, prep.r_z, prep.env_lo, prep.env_hi,
+                          *prep.stroke_sq, prep.thresholds, sig, metrics))
+    n_thr = min(THREADS, n_blk * len(preps))
     if n_thr <= 1:
-        _evaluate_blocks(*args, 0, n_blk, counts)
-        return _uncounted(metrics, counts)
+        for args in jobs_args:
+            _evaluate_blocks(*args, 0, n_blk, counts)
+        return [_uncounted(m, counts) for m in out]
     if _POOL is None:
         _POOL = ThreadPoolExecutor(max_workers=THREADS, thread_name_prefix="cuetune-kernel")
-    edges = np.linspace(0, n_blk, n_thr + 1).round().astype(int)
+    edges = np.linspace(0, n_blk, min(THREADS, n_blk) + 1).round().astype(int)
     jobs = [_POOL.submit(_evaluate_blocks, *args, int(a), int(b), counts)
-            for a, b in zip(edges[:-1], edges[1:], strict=True)]
+            for args in jobs_args for a, b in zip(edges[:-1], edges[1:], strict=True)]
     try:
         for job in jobs:
             job.result()
@@ -1291,7 +1303,7 @@ def _batch(params: np.ndarray, prep: Prepared, sig: np.ndarray, counts: bool = T
             job.cancel()
         wait(jobs)
         raise
-    return _uncounted(metrics, counts)
+    return [_uncounted(m, counts) for m in out]
 
 
 def _uncounted(metrics: np.ndarray, counts: bool) -> np.ndarray:
@@ -1310,6 +1322,15 @@ def evaluate_batch(params: np.ndarray, prep: Prepared, counts: bool = True) -> n
     other slot is the same, bit for bit.
     """
     return _batch(check_params(np.atleast_2d(params)), prep, _NO_SIGNALS, counts)
+
+
+def evaluate_records(params: np.ndarray, preps: list[Prepared], counts: bool = True
+                     ) -> list[np.ndarray]:
+    """:func:`evaluate_batch` of the same candidates on several records in one call: the
+    blocks of every record share the threads without a barrier between records. Returns one
+    ``(P, N_METRIC)`` array per record, equal to :func:`evaluate_batch`'s bit for bit."""
+    return _batches(check_params(np.atleast_2d(params)), list(preps),
+                    [_NO_SIGNALS] * len(preps), counts)
 
 
 def run(params: np.ndarray, prep: Prepared) -> tuple[np.ndarray, np.ndarray]:

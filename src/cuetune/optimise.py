@@ -221,9 +221,10 @@ class Problem:
         params = self.params(z)
         key = self.objective_key
         objs, uses, vmpes, rhos = [], [], [], []
-        for prep in self.preps:
-            # (the score needs no counts of samples beyond a limit: the faster loop)
-            s = summarise_sums(K.evaluate_batch(params, prep, counts=False), prep, self.axes)
+        # every record in one call; the score needs no counts of samples beyond a limit
+        for prep, sums in zip(self.preps, K.evaluate_records(params, self.preps, counts=False),
+                              strict=True):
+            s = summarise_sums(sums, prep, self.axes)
             objs.append(s[key])
             uses.append(worst_margin(s))
             vmpes.append(s["vmpe_nrmse_percent"])
