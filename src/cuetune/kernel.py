@@ -538,9 +538,10 @@ def _leg2(px: float, py: float, pz: float, lis: tuple, geo: tuple, i: int) -> fl
 
 @nb.njit(forceinline=True, **_JIT)
 def _acc_axis(ws: np.ndarray, l: int, j: int, init: bool, an: float, a0: float, s_raw: float,
-              thr: float, counts: bool) -> None:
-    """Perceived-error sums of axis ``j`` (``M_SSE``, ``M_SUM_*``, and ``M_N_THR`` if
-    ``counts``).
+              thr: float) -> None:
+    """Perceived-error sums of axis ``j`` (``M_SSE``, ``M_SUM_*``; ``M_N_THR`` is counted by
+    :func:`_count_thr`, only in the counting copies of the loop: ``thr`` is not used here, the
+    call names each axis's threshold beside its sums).
 
     The signals are summed shifted by their first sample (``M_S0``, set at ``init``), so that
     variances do not cancel (heave carries a -0.4 g bias).
@@ -556,9 +557,13 @@ def _acc_axis(ws: np.ndarray, l: int, j: int, init: bool, an: float, a0: float, 
     _put(ws, m + M_SUM_S + j, l, _ld(ws, m + M_SUM_S + j, l) + s)
     _put(ws, m + M_SUM_SS + j, l, _ld(ws, m + M_SUM_SS + j, l) + s * s)
     _put(ws, m + M_SUM_AS + j, l, _ld(ws, m + M_SUM_AS + j, l) + a * s)
-    if counts:
-        _put(ws, m + M_N_THR + j, l,
-             _ld(ws, m + M_N_THR + j, l) + (1.0 if abs(e) > thr else 0.0))
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _count_thr(ws: np.ndarray, l: int, j: int, an: float, s_raw: float, thr: float) -> None:
+    """``M_N_THR``: one more sample whose perceived error on axis ``j`` exceeds ``thr``."""
+    e = an - s_raw
+    _put(ws, W_M + M_N_THR + j, l, _ld(ws, W_M + M_N_THR + j, l) + (1.0 if abs(e) > thr else 0.0))
 
 
 @nb.njit(forceinline=True, **_JIT)
@@ -880,12 +885,19 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tup
         _put(ws, o + O_LEG + 5, l, math.sqrt(lg5))
 
     # ----- metric sums (the values are still in registers)
-    _acc_axis(ws, l, 0, init, ac[0], ac0[0], pf0, lim[48], counts)
-    _acc_axis(ws, l, 1, init, ac[1], ac0[1], pf1, lim[49], counts)
-    _acc_axis(ws, l, 2, init, ac[2], ac0[2], pf2, lim[50], counts)
-    _acc_axis(ws, l, 3, init, ac[3], ac0[3], pw0, lim[51], counts)
-    _acc_axis(ws, l, 4, init, ac[4], ac0[4], pw1, lim[52], counts)
-    _acc_axis(ws, l, 5, init, ac[5], ac0[5], pw2, lim[53], counts)
+    _acc_axis(ws, l, 0, init, ac[0], ac0[0], pf0, lim[48])
+    _acc_axis(ws, l, 1, init, ac[1], ac0[1], pf1, lim[49])
+    _acc_axis(ws, l, 2, init, ac[2], ac0[2], pf2, lim[50])
+    _acc_axis(ws, l, 3, init, ac[3], ac0[3], pw0, lim[51])
+    _acc_axis(ws, l, 4, init, ac[4], ac0[4], pw1, lim[52])
+    _acc_axis(ws, l, 5, init, ac[5], ac0[5], pw2, lim[53])
+    if counts:  # (the counts: else dead code, compiled away with the flags below)
+        _count_thr(ws, l, 0, ac[0], pf0, lim[48])
+        _count_thr(ws, l, 1, ac[1], pf1, lim[49])
+        _count_thr(ws, l, 2, ac[2], pf2, lim[50])
+        _count_thr(ws, l, 3, ac[3], pw0, lim[51])
+        _count_thr(ws, l, 4, ac[4], pw1, lim[52])
+        _count_thr(ws, l, 5, ac[5], pw2, lim[53])
     # envelope, in the order of out[0:18]: (pos, vel, acc) x (surge, sway, heave), then
     # (angle, rate, acceleration) x (roll, pitch, yaw)
     be = _acc_env(ws, l, 0, px, lim, 0.0)
