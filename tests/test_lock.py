@@ -93,3 +93,4 @@ def test_results_name_the_locked_versions() -> None:
     # an assessment's JSON (assess --json) carries them
     d = assess(multisine_record(3.0), signals=False).to_dict()
     assert d["versions"] == got
+

@@ -42,5 +42,5 @@ def versions() -> dict[str, str]:
 
 
 def versions_line() -> str:
-    """:func:`versions` as one line for a report: ``cuetune 0.2.0, python 3.11.7, numpy ...``."""
+    """:func:`versions` as one line for a report: ``cuetune 0.3.0, python 3.11.7, numpy ...``."""
     return ", ".join(f"{k} {v}" for k, v in versions().items())

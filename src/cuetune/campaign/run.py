@@ -19,7 +19,6 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import json
-import platform as _platform
 import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -28,10 +27,10 @@ from typing import Any
 
 import pandas as pd
 
-from .. import __version__
 from ..errors import CuetuneError
 from ..fileio import write_text_atomically
 from ..platform import Platform, load_platform
+from ..provenance import versions as _versions
 from ..records import FlightRecord
 from ..tuning import MotionTuningSet, load_mts
 from .cases import AssessCase, FlightCase, axes_key, content_hash, flight_cases, mts_hash
@@ -157,17 +156,8 @@ class CampaignResult:
 
 
 def versions() -> dict[str, str]:
-    """Versions of what the results depend on."""
-    import dask
-    import distributed
-    import jsbsim
-    import numba
-    import numpy
-
-    return {"cuetune": __version__, "numpy": numpy.__version__, "numba": numba.__version__,
-            "jsbsim": getattr(jsbsim, "__version__", "unknown"), "dask": dask.__version__,
-            "distributed": distributed.__version__, "pandas": pd.__version__,
-            "python": _platform.python_version()}
+    """Versions of what the results depend on (:func:`cuetune.provenance.versions`)."""
+    return _versions()
 
 
 @contextlib.contextmanager
