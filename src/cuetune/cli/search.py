@@ -233,6 +233,29 @@ def _write_best(best: Any, out: Path | None, history: Path | None, result: Any) 
                           soft_wrap=True)
 
 
+def _write_rungs(sets: list[Any], table: Any, out_dir: Path, calibrated: bool) -> None:
+    """Save every rung as ``out_dir/NAME.toml`` and print the ladder's table."""
+    from ..optimise import LADDER_TOLERANCE
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    first = table.iloc[0]
+    t = Table(title=escape(f"Ladder: {first['objective_key']} [{first['objective_unit']}], "
+                           f"rungs within {LADDER_TOLERANCE:g} of a step of their targets"
+                           + (" (as tuned; the files hold the calibrated rungs)"
+                              if calibrated else "")),
+              title_justify="left")
+    for h in ("rung", "name", f"objective [{first['objective_unit']}]", "VMPE_NRMSE %", "ρ",
+              "worst limit %", "file"):
+        t.add_column(escape(h), overflow="fold" if h == "file" else "ellipsis")
+    for rung, (_, row) in zip(sets, table.iterrows(), strict=True):
+        path = rung.save(out_dir / f"{row['name']}.toml")
+        t.add_row(str(row["rung"]), row["name"], f"{row['objective']:.4g}",
+                  f"{row['vmpe_nrmse_percent']:.2f}",
+                  f"{row['correlation_mean']:.3f}", _pct(row["worst_limit_use_percent"]),
+                  escape(str(path)))
+    console.print(t)
+
+
 @app.command()
 @_guard
 @record_options
@@ -270,7 +293,7 @@ def ladder(
     Ctrl-C stops the search: the ladder is built on the best MTS within the limits so far and
     written, exit code 130.
     """
-    from ..optimise import LADDER_TOLERANCE, SearchInterrupted
+    from ..optimise import SearchInterrupted
     from ..optimise import ladder as run_ladder
     from ..tuning import load_bounds, load_mts
 
@@ -305,23 +328,7 @@ def ladder(
     calibrations = calibrate_sets(sets, cals, prob.platform, margin) if cals else []
     if calibrations:
         sets = [c.mts for c in calibrations]
-    out_dir.mkdir(parents=True, exist_ok=True)
-    first = table.iloc[0]
-    t = Table(title=escape(f"Ladder: {first['objective_key']} [{first['objective_unit']}], "
-                           f"rungs within {LADDER_TOLERANCE:g} of a step of their targets"
-                           + (" (as tuned; the files hold the calibrated rungs)"
-                              if calibrations else "")),
-              title_justify="left")
-    for h in ("rung", "name", f"objective [{first['objective_unit']}]", "VMPE_NRMSE %", "ρ",
-              "worst limit %", "file"):
-        t.add_column(escape(h), overflow="fold" if h == "file" else "ellipsis")
-    for rung, (_, row) in zip(sets, table.iterrows(), strict=True):
-        path = rung.save(out_dir / f"{row['name']}.toml")
-        t.add_row(str(row["rung"]), row["name"], f"{row['objective']:.4g}",
-                  f"{row['vmpe_nrmse_percent']:.2f}",
-                  f"{row['correlation_mean']:.3f}", _pct(row["worst_limit_use_percent"]),
-                  escape(str(path)))
-    console.print(t)
+    _write_rungs(sets, table, out_dir, calibrated=bool(calibrations))
     console.print(_LIMIT_NOTE, highlight=False)
     if result is not None and not result.interrupted:
         print_bounds(result.bounds_table())

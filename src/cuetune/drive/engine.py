@@ -34,6 +34,17 @@ from ..tuning import MotionTuningSet
 POINTS = ("cg", "pilot")
 
 
+def check_engine_inputs(rate_hz: float, pilot_offset_m: Any) -> np.ndarray:
+    """An engine's rate (1-5000 Hz) and the pilot's head from the c.g. (3 finite numbers, m,
+    body axes), refused with the value when wrong; returns the offset as a (3,) array."""
+    if not (np.isfinite(rate_hz) and 1.0 <= rate_hz <= 5000.0):
+        raise CuetuneError(f"engine rate {rate_hz!r} Hz: expected 1-5000 Hz")
+    r_p = np.asarray(pilot_offset_m, dtype=np.float64).reshape(-1)
+    if r_p.shape != (3,) or not np.all(np.isfinite(r_p)):
+        raise CuetuneError(f"pilot offset {pilot_offset_m!r}: expected 3 finite numbers [m]")
+    return r_p
+
+
 @nb.njit(cache=True)
 def _transfer(f: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, r: np.ndarray,
               out: np.ndarray) -> None:
@@ -83,11 +94,7 @@ class Engine:
 
     def __init__(self, mts: MotionTuningSet, platform: Platform, pilot_offset_m: Any,
                  rate_hz: float) -> None:
-        if not (np.isfinite(rate_hz) and 1.0 <= rate_hz <= 5000.0):
-            raise CuetuneError(f"engine rate {rate_hz!r} Hz: expected 1-5000 Hz")
-        r_p = np.asarray(pilot_offset_m, dtype=np.float64).reshape(-1)
-        if r_p.shape != (3,) or not np.all(np.isfinite(r_p)):
-            raise CuetuneError(f"pilot offset {pilot_offset_m!r}: expected 3 finite numbers [m]")
+        r_p = check_engine_inputs(rate_hz, pilot_offset_m)
         ka = platform.kernel_arrays()
         self.platform = platform
         self.rate_hz = float(rate_hz)

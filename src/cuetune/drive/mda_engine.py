@@ -17,11 +17,10 @@ from typing import Any
 import numpy as np
 
 from .. import kernel as K
-from ..errors import CuetuneError
 from ..frames import G0
 from ..perception import CANAL, OTOLITH
 from ..platform import Platform
-from .engine import Engine
+from .engine import Engine, check_engine_inputs
 
 
 @dataclass(frozen=True)
@@ -57,11 +56,7 @@ class MdaEngine(Engine):
 
     def __init__(self, drive: Any, platform: Platform, pilot_offset_m: Any,
                  rate_hz: float) -> None:
-        if not (np.isfinite(rate_hz) and 1.0 <= rate_hz <= 5000.0):
-            raise CuetuneError(f"engine rate {rate_hz!r} Hz: expected 1-5000 Hz")
-        r_p = np.asarray(pilot_offset_m, dtype=np.float64).reshape(-1)
-        if r_p.shape != (3,) or not np.all(np.isfinite(r_p)):
-            raise CuetuneError(f"pilot offset {pilot_offset_m!r}: expected 3 finite numbers [m]")
+        r_p = check_engine_inputs(rate_hz, pilot_offset_m)
         ka = platform.kernel_arrays()
         self.drive = drive
         self.platform = platform
