@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from cuetune.assess import assess
@@ -14,10 +15,34 @@ BASE = load_mts("heliflight-r-baseline")
 PLATFORM = load_platform("heliflight-r")
 
 
-@pytest.mark.parametrize("wind", [25.0, 35.0, 45.0])
-def test_baseline_inside_every_limit_on_the_deck_landing(wind: float) -> None:
-    for seed in range(5):
-        res = assess(deck_landing(wind, seed=seed), BASE, PLATFORM, signals=False)
+WINDS_KT = (25.0, 35.0, 45.0)
+SEEDS = range(5)
+
+
+@pytest.fixture(scope="module")
+def landings(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """Five deck landings per wind, flown on the campaign engine (2 worker processes)."""
+    from cuetune.campaign import FlightCase, fly_cases
+
+    keys = [(w, s) for w in WINDS_KT for s in SEEDS]
+    cases = [FlightCase.make("deck-landing", seed=s, wind_kt=w) for w, s in keys]
+    recs = fly_cases(cases, workers=2, out_dir=tmp_path_factory.mktemp("landings"))
+    return dict(zip(keys, recs, strict=True))
+
+
+def test_the_campaign_flies_the_scenario_itself(landings) -> None:
+    # the engine's flight is the scenario's own: deck_landing()'s arrays here, to round-off
+    # (a worker process's arithmetic may differ in the last bit)
+    rec, direct = landings[(35.0, 0)], deck_landing(35.0, seed=0)
+    for name in ("t", "f_cg", "omega", "omega_dot"):
+        np.testing.assert_allclose(getattr(rec, name), getattr(direct, name), rtol=1e-12,
+                                   atol=1e-12, err_msg=name)
+
+
+@pytest.mark.parametrize("wind", WINDS_KT)
+def test_baseline_inside_every_limit_on_the_deck_landing(wind: float, landings) -> None:
+    for seed in SEEDS:
+        res = assess(landings[(wind, seed)], BASE, PLATFORM, signals=False)
         d = res.to_dict()
         assert res.within_limits, (wind, seed, d["envelope"], d["actuators"])
 

@@ -248,13 +248,18 @@ def test_an_interrupted_batch_leaves_no_pool_thread_busy(monkeypatch) -> None:
 def test_budget_is_never_exceeded_and_nearly_used(method: str, monkeypatch) -> None:
     rec = multisine(6.0, seed=3)
     rows = []
-    real = K.evaluate_batch
+    real, real_records = K.evaluate_batch, K.evaluate_records
 
-    def counting(params, prep):  # an independent count: rows through the compiled kernel
+    def counting(params, prep, *a, **kw):  # an independent count: rows through the kernel
         rows.append(len(np.atleast_2d(params)))
-        return real(params, prep)
+        return real(params, prep, *a, **kw)
+
+    def counting_records(params, preps, *a, **kw):  # the same MTSs on every record at once
+        rows.append(len(np.atleast_2d(params)))
+        return real_records(params, preps, *a, **kw)
 
     monkeypatch.setattr(K, "evaluate_batch", counting)
+    monkeypatch.setattr(K, "evaluate_records", counting_records)
     for budget in (1, 40, 100, 333, 1000, 2500):
         rows.clear()
         seen: list[tuple[int, int]] = []
