@@ -61,3 +61,27 @@ def small_demo(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("demo") / "demo-out"
     return run_demo(out, budget=200, train_seeds=1, validation_seeds=1, calibration_seeds=1,
                     workers=2)
+
+
+@pytest.fixture(scope="session")
+def deck_landings(tmp_path_factory: pytest.TempPathFactory):
+    """Five deck landings (seeds 0-4) at 25, 35 and 45 kt, ``{(wind_kt, seed): FlightRecord}``.
+
+    Flown once per test session on the campaign engine (a real LocalCluster of 2 worker
+    processes) and shared by the scenario and baseline tests; ``test_baseline_flyable`` checks
+    them against the scenario's own ``deck_landing()``.
+    """
+    from cuetune.campaign import FlightCase, fly_cases
+
+    keys = [(w, s) for w in (25.0, 35.0, 45.0) for s in range(5)]
+    cases = [FlightCase.make("deck-landing", seed=s, wind_kt=w) for w, s in keys]
+    recs = fly_cases(cases, workers=2, out_dir=tmp_path_factory.mktemp("deck-landings"))
+    return dict(zip(keys, recs, strict=True))
+
+
+@pytest.fixture(scope="session")
+def direct_landing_35kt_s0():
+    """The 35-kt, seed-0 deck landing flown here by the scenario itself (no campaign)."""
+    from cuetune.scenarios import deck_landing
+
+    return deck_landing(35.0, seed=0)

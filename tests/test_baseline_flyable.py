@@ -8,7 +8,7 @@ import pytest
 from cuetune.assess import assess
 from cuetune.metrics import AXES, DOFS
 from cuetune.platform import load_platform
-from cuetune.scenarios import deck_landing, hover
+from cuetune.scenarios import hover
 from cuetune.tuning import load_mts
 
 BASE = load_mts("heliflight-r-baseline")
@@ -19,21 +19,17 @@ WINDS_KT = (25.0, 35.0, 45.0)
 SEEDS = range(5)
 
 
-@pytest.fixture(scope="module")
-def landings(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    """Five deck landings per wind, flown on the campaign engine (2 worker processes)."""
-    from cuetune.campaign import FlightCase, fly_cases
-
-    keys = [(w, s) for w in WINDS_KT for s in SEEDS]
-    cases = [FlightCase.make("deck-landing", seed=s, wind_kt=w) for w, s in keys]
-    recs = fly_cases(cases, workers=2, out_dir=tmp_path_factory.mktemp("landings"))
-    return dict(zip(keys, recs, strict=True))
+@pytest.fixture
+def landings(deck_landings) -> dict:
+    """Five deck landings per wind (conftest: flown once on the campaign engine)."""
+    assert set(deck_landings) == {(w, s) for w in WINDS_KT for s in SEEDS}
+    return deck_landings
 
 
-def test_the_campaign_flies_the_scenario_itself(landings) -> None:
+def test_the_campaign_flies_the_scenario_itself(landings, direct_landing_35kt_s0) -> None:
     # the engine's flight is the scenario's own: deck_landing()'s arrays here, to round-off
     # (a worker process's arithmetic may differ in the last bit)
-    rec, direct = landings[(35.0, 0)], deck_landing(35.0, seed=0)
+    rec, direct = landings[(35.0, 0)], direct_landing_35kt_s0
     for name in ("t", "f_cg", "omega", "omega_dot"):
         np.testing.assert_allclose(getattr(rec, name), getattr(direct, name), rtol=1e-12,
                                    atol=1e-12, err_msg=name)

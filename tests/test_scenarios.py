@@ -32,9 +32,11 @@ WINDS = (25.0, 35.0, 45.0)
 SEEDS = range(5)
 
 
-@pytest.fixture(scope="module")
-def landings() -> dict[tuple[float, int], FlightRecord]:
-    return {(w, s): deck_landing(w, seed=s) for w in WINDS for s in SEEDS}
+@pytest.fixture
+def landings(deck_landings) -> dict[tuple[float, int], FlightRecord]:
+    """The 15 deck landings of conftest (flown once per session on the campaign engine)."""
+    assert set(deck_landings) == {(w, s) for w in WINDS for s in SEEDS}
+    return deck_landings
 
 
 def _phase(rec: FlightRecord, name: str) -> np.ndarray:
@@ -239,9 +241,9 @@ def test_rates_and_accelerations_are_consistent(landings):
 # ---- determinism and the seed ---------------------------------------------------------------
 
 
-def test_same_seed_same_record(landings):
+def test_same_seed_same_record(direct_landing_35kt_s0):
     again = deck_landing(35.0, seed=0)
-    ref = landings[(35.0, 0)]
+    ref = direct_landing_35kt_s0
     assert again.to_frame().equals(ref.to_frame())
     assert again.meta == ref.meta
 
