@@ -287,6 +287,26 @@ _PIO2_LO = 6.12323399573676603587e-17
 
 
 @nb.njit(forceinline=True, **_JIT)
+def euler_rate_demand(p: float, q: float, r: float, pd: float, qd: float, rd: float,
+                      sf: float, cfi: float, st_: float, ct_: float, phd0: float, thd0: float
+                      ) -> tuple[float, float, float, float, float, float]:
+    """Euler-angle rates ``T_s(beta) omega`` [rad/s] and their derivatives [rad/s²].
+
+    ``p, q, r`` body rates and ``pd, qd, rd`` their derivatives; ``sf, cfi`` sin and cos of
+    roll, ``st_, ct_`` of pitch (the attitude they are taken at); ``phd0, thd0`` that
+    attitude's roll and pitch rates (the derivative of ``T_s`` along it). Returns
+    ``(phi', theta', psi', phi'', theta'', psi'')`` (Euler 3-2-1, DESIGN.md §2).
+    """
+    tn = st_ / ct_
+    a = q * sf + r * cfi
+    b = q * cfi - r * sf
+    ad = qd * sf + rd * cfi + b * phd0
+    bd = qd * cfi - rd * sf - a * phd0
+    return (p + a * tn, b, a / ct_, pd + ad * tn + a * thd0 / (ct_ * ct_), bd,
+            ad / ct_ + a * tn * thd0 / ct_)
+
+
+@nb.njit(forceinline=True, **_JIT)
 def sincos(x: float) -> tuple[float, float]:
     """``(sin x, cos x)`` without branches or calls, so that a loop over lanes vectorises.
 
@@ -743,17 +763,8 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tup
     cfi = cf_i if init else cfi
     st_ = sth_t if init else st_
     ct_ = ct if init else ct_
-    tn = st_ / ct_
-    a = q * sf + r * cfi
-    b = q * cfi - r * sf
-    ad = qd * sf + rd * cfi + b * phd0
-    bd = qd * cfi - rd * sf - a * phd0
-    u_rot0 = p + a * tn
-    u_rot1 = b
-    u_rot2 = a / ct_
-    ud_rot0 = pd + ad * tn + a * thd0 / (ct_ * ct_)
-    ud_rot1 = bd
-    ud_rot2 = ad / ct_ + a * tn * thd0 / ct_
+    u_rot0, u_rot1, u_rot2, ud_rot0, ud_rot1, ud_rot2 = euler_rate_demand(
+        p, q, r, pd, qd, rd, sf, cfi, st_, ct_, phd0, thd0)
     a_r, ad_r, add_r = _hp_rot(ws, l, 0, u_rot0, ud_rot0, init)
     a_p, ad_p, add_p = _hp_rot(ws, l, 1, u_rot1, ud_rot1, init)
     a_y, ad_y, add_y = _hp_rot(ws, l, 2, u_rot2, ud_rot2, init)

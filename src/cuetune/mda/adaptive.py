@@ -122,15 +122,8 @@ def _adaptive_loop(params: np.ndarray, inp: np.ndarray, dt: float, g: float,
         cfi = cf_i if init else cfi
         st_ = sth_t if init else st_
         ct_ = ct if init else ct_
-        tn = st_ / ct_
-        a = q * sf + r * cfi
-        b = q * cfi - r * sf
-        ad = qd * sf + rd * cfi + b * phd0
-        bd = qd * cfi - rd * sf - a * phd0
-        u0, u1, u2 = p + a * tn, b, a / ct_
-        ud0 = pd + ad * tn + a * thd0 / (ct_ * ct_)
-        ud1 = bd
-        ud2 = ad / ct_ + a * tn * thd0 / ct_
+        u0, u1, u2, ud0, ud1, ud2 = K.euler_rate_demand(p, q, r, pd, qd, rd, sf, cfi, st_,
+                                                        ct_, phd0, thd0)
         # adapted channels (lane 0: input δ u, its derivative δ u' + δ' u); sensitivities
         # (lane 1: the unscaled demand)
         a_r, ad_r, add_r = K._hp_rot(ws, 0, 0, d[3] * u0, d[3] * ud0 + dd[3] * u0, init)
