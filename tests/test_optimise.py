@@ -167,3 +167,28 @@ def test_ladder_is_evenly_spaced_feasible_and_monotone() -> None:
     # every rung within 2 % of a step of its evenly spaced target (the promise, typed here)
     assert np.abs(v - (v[0] + step * np.arange(4))).max() <= 0.02 * abs(step)
     assert (table["worst_limit_use_percent"] <= 100.0 + 1e-9).all()
+
+
+def test_pruned_scoring_equals_the_full_one_where_it_runs_and_only_drops_infeasible() -> None:
+    """The search's pruned scoring (``evaluate(z, prune=True)``): a candidate beyond the limits
+    on the first record is not run on the others. Checked against the full evaluation of the
+    same candidates: every candidate run everywhere has the same score bit for bit; every
+    pruned one is infeasible in the full evaluation too, with a penalty no larger."""
+    recs = [_record(10.0, seed=s, scale=sc) for s, sc in ((0, 1.0), (1, 3.0), (2, 0.5))]
+    prob = make_problem(recs, BASE, PLATFORM)
+    z = np.random.default_rng(3).random((48, prob.dim))
+    full = prob.evaluate(z)
+    for _ in range(2):  # the second call runs on the record found most often beyond first
+        part = prob.evaluate(z, prune=True)
+    pruned = part["pruned"]
+    assert 0 < pruned.sum() < len(z)  # the case tests something both ways
+    assert prob._prune_order()[0] == 1  # the 3x record: the most candidates go beyond on it
+    kept = ~pruned
+    for key in ("score", "objective", "use", "feasible"):
+        np.testing.assert_array_equal(part[key][kept], full[key][kept], err_msg=key)
+    assert not full["feasible"][pruned].any()
+    assert np.all(part["score"][pruned] <= full["score"][pruned])
+    assert np.all(part["score"][pruned] > full["score"][full["feasible"]].max())
+    # a limit quantile decides on more than the worst record: nothing is pruned then
+    probq = make_problem(recs, BASE, PLATFORM, limit_quantile=0.5)
+    assert not probq.evaluate(z, prune=True)["pruned"].any()

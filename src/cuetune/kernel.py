@@ -1223,6 +1223,13 @@ class Prepared:
         return int(self.inputs.shape[0])
 
     @cached_property
+    def memo(self) -> dict:
+        """Values other modules derive from this record alone, kept once computed (e.g. the
+        aircraft's perceived sums and ranges that :func:`cuetune.metrics.summarise_sums` needs
+        for every batch). The arrays of a ``Prepared`` are not changed after it is made."""
+        return {}
+
+    @cached_property
     def _env_out(self) -> tuple[np.ndarray, np.ndarray]:
         return envelope_out_order(self.envelope)
 

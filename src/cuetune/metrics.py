@@ -257,6 +257,22 @@ def excluded_axes(perceived: np.ndarray, thresholds: np.ndarray,
     return out
 
 
+def _record_stats(prep: K.Prepared) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`summarise_sums` needs of the record alone, computed once per record (the
+    optimiser summarises thousands of batches on the same record): the sums of the aircraft's
+    perceived signals and of their squares, both shifted by the first sample (the kernel's sums
+    are shifted so, against cancellation), their range and the axes :func:`exclusion_mask`
+    leaves out."""
+    stats = prep.memo.get("summarise_sums")
+    if stats is None:
+        a = prep.perceived
+        a_shift = a - a[0]
+        stats = (a_shift.sum(axis=0), (a_shift * a_shift).sum(axis=0), np.ptp(a, axis=0),
+                 exclusion_mask(a, prep.thresholds))
+        prep.memo["summarise_sums"] = stats
+    return stats
+
+
 def summarise_sums(m: np.ndarray, prep: K.Prepared, axes: Sequence[str] | None = None) -> dict:
     """Metrics of P candidates from the batch loop's sums.
 
@@ -283,11 +299,7 @@ def summarise_sums(m: np.ndarray, prep: K.Prepared, axes: Sequence[str] | None =
     """
     m = np.atleast_2d(m)
     n = prep.n
-    a = prep.perceived
-    a_shift = a - a[0]
-    sum_a = a_shift.sum(axis=0)
-    sum_aa = (a_shift * a_shift).sum(axis=0)
-    rng = np.ptp(a, axis=0)
+    sum_a, sum_aa, rng, excluded = _record_stats(prep)
     sse = m[:, K.M_SSE:K.M_SSE + 6]
     r = np.sqrt(sse / n)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -304,7 +316,6 @@ def summarise_sums(m: np.ndarray, prep: K.Prepared, axes: Sequence[str] | None =
         ok = (den > 0) & (var_s > tiny) & (var_a > 1e-12 * (sum_aa + 1e-300))
         rho = np.where(ok, cov / np.where(ok, den, 1.0), np.nan)
     idx = axis_indices(axes)
-    excluded = exclusion_mask(a, prep.thresholds)
     nr_mean = np.where(excluded, np.nan, nr)  # the NRMSE mean (Eqn 14) leaves them out
     tr = [i for i in idx if i < 3]
     rot = [i for i in idx if i >= 3]

@@ -20,6 +20,13 @@ from the best, each polished. The budget counts every evaluation of every phase 
 exceeded (:func:`_plan`). For a given seed the result is reproducible (the batch loop is
 deterministic).
 
+Two things keep the compiled loop busy on what matters (a search spends nearly all its time
+there): the CMA-ES strategies of the local phase run in lockstep, their generations scored in
+one batch; and a candidate beyond the limits on the record that the most candidates have gone
+beyond so far is not run on the other records (the worst record decides feasibility, so it is
+infeasible whatever they give; :meth:`Problem.evaluate` with ``prune``; ``bench_optimise.py``
+measures what that saves).
+
 References
 ----------
 Seed paper, Eqns 10, 11 (channel RMSE objectives) and 14 (VMPE_NRMSE), Phase II.
@@ -161,6 +168,8 @@ class Problem:
     base_params: np.ndarray = field(init=False)
     _idx: np.ndarray = field(init=False)
     _log: np.ndarray = field(init=False)
+    #: per record, how many candidates went beyond the limits on it (:meth:`_prune_order`)
+    _beyond: np.ndarray = field(init=False)
 
     @property
     def objective_key(self) -> str:
@@ -182,6 +191,7 @@ class Problem:
         pos = [TUNED_NAMES.index(n) for n in self.names]
         self._idx = TUNED_INDEX[pos]
         self._log = np.array([n.endswith(".wn") for n in self.names])
+        self._beyond = np.zeros(len(self.preps))
 
     @property
     def dim(self) -> int:
@@ -216,31 +226,73 @@ class Problem:
         return self.start.with_tuned(dict(zip(self.names, self.decode(z)[0], strict=True)),
                                      name=name)
 
-    def evaluate(self, z: np.ndarray) -> dict[str, np.ndarray]:
-        """Objective, constraint use and penalised score of a population ``z`` ``(P, dim)``."""
+    def evaluate(self, z: np.ndarray, prune: bool = False) -> dict[str, np.ndarray]:
+        """Objective, constraint use and penalised score of a population ``z`` ``(P, dim)``.
+
+        ``prune`` (the search's scoring; worst-record limits only): a candidate beyond the
+        limits on the record that the most candidates have gone beyond so far is not run on
+        the other records. It is infeasible whatever they give (the worst record decides),
+        and its penalty is its excess on the records run (a lower bound of the full one);
+        its ``objective`` is NaN. Each other candidate is scored exactly as without
+        ``prune``. With a limit quantile every candidate runs on every record.
+        """
         params = self.params(z)
-        key = self.objective_key
-        objs, uses, vmpes, rhos = [], [], [], []
-        # every record in one call; the score needs no counts of samples beyond a limit
-        for prep, sums in zip(self.preps, K.evaluate_records(params, self.preps, counts=False),
-                              strict=True):
-            s = summarise_sums(sums, prep, self.axes)
-            objs.append(s[key])
-            uses.append(worst_margin(s))
-            vmpes.append(s["vmpe_nrmse_percent"])
-            rhos.append(s["correlation_mean"])
-        self.evaluations += len(params)
-        obj_r = np.array(objs)
-        obj = obj_r.mean(axis=0) if self.robust == "mean" else obj_r.max(axis=0)
-        use = limit_statistic(np.array(uses), self.limit_quantile)
+        n_rec, n_cand = len(self.preps), len(params)
+        rows = {k: np.full((n_rec, n_cand), np.nan) for k in ("obj", "use", "vmpe", "rho")}
         limit = 1.0 - self.margin
+        if prune and n_rec > 1 and self.limit_quantile is None:
+            first = self._prune_order()[0]
+            self._fill(rows, [first], params, np.ones(n_cand, bool))
+            alive = rows["use"][first] <= limit
+            self._fill(rows, [i for i in range(n_rec) if i != first], params, alive)
+        else:
+            self._fill(rows, list(range(n_rec)), params, np.ones(n_cand, bool))
+        self.evaluations += n_cand
+        complete = ~np.isnan(rows["use"]).any(axis=0)
+        obj = np.full(n_cand, np.nan)
+        if complete.any():
+            o = rows["obj"][:, complete]
+            obj[complete] = o.mean(axis=0) if self.robust == "mean" else o.max(axis=0)
+        use = np.full(n_cand, np.nan)
+        use[complete] = limit_statistic(rows["use"][:, complete], self.limit_quantile)
+        use[~complete] = np.nanmax(rows["use"][:, ~complete], axis=0)
         feasible = (use <= limit) & np.isfinite(obj)
         # a feasible score stays below INFEASIBLE even when the objective is absurd (an axis
         # the record hardly moves makes its NRMSE huge), so feasible always ranks first
         score = np.where(feasible, np.minimum(obj, 0.5 * INFEASIBLE),
                          INFEASIBLE + np.nan_to_num(use - limit, nan=1e3, posinf=1e3))
+        with np.errstate(invalid="ignore"):
+            self._beyond += np.nansum(rows["use"] > limit, axis=1)
         return {"score": score, "objective": obj, "use": use, "feasible": feasible,
-                "vmpe": np.mean(vmpes, axis=0), "correlation": np.mean(rhos, axis=0)}
+                "vmpe": _nanmean_rows(rows["vmpe"]), "correlation": _nanmean_rows(rows["rho"]),
+                "pruned": ~complete}
+
+    def _fill(self, rows: dict[str, np.ndarray], recs: list[int], params: np.ndarray,
+              which: np.ndarray) -> None:
+        """Run the candidates ``which`` on the records ``recs`` (one call: the blocks of
+        every record share the threads) and put their summaries into ``rows``."""
+        if not recs or not which.any():
+            return
+        # the score needs no counts of samples beyond a limit
+        sums = K.evaluate_records(params[which], [self.preps[i] for i in recs], counts=False)
+        for i, m in zip(recs, sums, strict=True):
+            s = summarise_sums(m, self.preps[i], self.axes)
+            rows["obj"][i, which] = s[self.objective_key]
+            rows["use"][i, which] = worst_margin(s)
+            rows["vmpe"][i, which] = s["vmpe_nrmse_percent"]
+            rows["rho"][i, which] = s["correlation_mean"]
+
+    def _prune_order(self) -> list[int]:
+        """The records, the one the most candidates went beyond the limits on first (ties: the
+        order given): the record a pruned evaluation runs every candidate on."""
+        return sorted(range(len(self.preps)), key=lambda i: -self._beyond[i])
+
+
+def _nanmean_rows(x: np.ndarray) -> np.ndarray:
+    """Mean over the records (rows) of what was run; NaN where nothing was."""
+    n = np.sum(~np.isnan(x), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, np.nansum(x, axis=0) / np.maximum(n, 1), np.nan)
 
 
 def limit_statistic(uses: np.ndarray, quantile: float | None = None) -> np.ndarray:
@@ -598,7 +650,7 @@ class _Search:
             raise _Spent
         score = np.full(len(z), math.inf)
         n = min(len(z), room)
-        res = self.prob.evaluate(z[:n])
+        res = self.prob.evaluate(z[:n], prune=True)
         score[:n] = res["score"]
         i = int(np.argmin(res["score"]))
         if res["score"][i] < self.best_score:
@@ -631,16 +683,32 @@ class _Search:
     def cma_run(self, z_start: np.ndarray, sigma: float, n_evals: int, popsize: int,
                 cseed: int) -> Any:
         """CMA-ES from ``z_start`` on at most ``n_evals`` evaluations (whole generations)."""
+        return self.cma_runs([z_start], sigma, n_evals, popsize, [cseed])[0]
+
+    def cma_runs(self, starts: Sequence[np.ndarray], sigma: float, n_each: int, popsize: int,
+                 seeds: Sequence[int]) -> list[Any]:
+        """One CMA-ES from each start, at most ``n_each`` evaluations each (whole
+        generations), stepped in lockstep: the generations of every strategy still running
+        are scored in one batch (fewer, larger calls of the compiled loop). Each strategy's
+        path is the one it would take alone: it sees only its own candidates' scores."""
         import cma
 
-        self.phase["end"] = min(self.budget, self.used() + n_evals)
-        es = cma.CMAEvolutionStrategy(z_start, sigma, {
-            "bounds": [0.0, 1.0], "seed": cseed, "popsize": popsize, "verbose": -9,
-            "maxfevals": n_evals, "tolfun": 0.0, "tolx": 1e-9})
-        while not es.stop() and self.phase["end"] - self.used() >= popsize:
-            xs = es.ask()
-            es.tell(xs, self.batch(np.asarray(xs)).tolist())
-        return es
+        self.phase["end"] = min(self.budget, self.used() + n_each * len(starts))
+        ess = [cma.CMAEvolutionStrategy(z, sigma, {
+            "bounds": [0.0, 1.0], "seed": cs, "popsize": popsize, "verbose": -9,
+            "maxfevals": n_each, "tolfun": 0.0, "tolx": 1e-9})
+            for z, cs in zip(starts, seeds, strict=True)]
+        spent = [0] * len(ess)
+        while True:
+            live = [i for i, es in enumerate(ess)
+                    if not es.stop() and n_each - spent[i] >= popsize]
+            if not live or self.phase["end"] - self.used() < popsize * len(live):
+                return ess
+            xs = {i: ess[i].ask() for i in live}
+            scores = self.batch(np.concatenate([np.asarray(xs[i]) for i in live]))
+            for j, i in enumerate(live):
+                ess[i].tell(xs[i], scores[j * popsize:(j + 1) * popsize].tolist())
+                spent[i] += popsize
 
 
 def _global_phase(search: _Search, method: str, seed: int, glob: int) -> None:
@@ -684,14 +752,13 @@ def _local_starts(search: _Search) -> list[np.ndarray]:
 
 def _local_phase(search: _Search, seed: int, local_end: int) -> None:
     """CMA-ES with a small step from each local start, sharing the evaluations up to
-    ``local_end`` evenly."""
+    ``local_end`` evenly (the strategies run in lockstep, :meth:`_Search.cma_runs`)."""
     search.phase["name"] = "cmaes"
     starts = _local_starts(search)
     dim = search.prob.dim
-    for k, zs in enumerate(starts):
-        n = (local_end - search.used()) // (len(starts) - k)
-        if n >= 2 * dim:
-            search.cma_run(zs, 0.05, n, 2 * dim, seed + 101 + k)
+    n = (local_end - search.used()) // len(starts)
+    if n >= 2 * dim:
+        search.cma_runs(starts, 0.05, n, 2 * dim, [seed + 101 + k for k in range(len(starts))])
 
 
 def _polish_phase(search: _Search, seed: int) -> None:
