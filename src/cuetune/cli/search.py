@@ -357,10 +357,12 @@ def bound(
     objective: Annotated[str, typer.Option(
         help="vmpe (Eqn 14) or rmse (mean RMSE of one channel's axes)")] = "vmpe",
     mts: Annotated[str | None, typer.Option(
-        help="MTS to compare: its share of the achievable gain (with U) and its gap to the "
-             "lower bound (with L)")] = None,
+        help="MTS (or MDA file or preset of any family) to compare: its share of the "
+             "achievable gain (with U) and its gap to the lower bound (with L); U starts from "
+             "its own platform trajectory")] = None,
     start_mts: Annotated[str, typer.Option(
-        help="MTS the gain is measured from")] = "heliflight-r-baseline",
+        help="MTS (or MDA file or preset) the gain is measured from")] =
+        "heliflight-r-baseline",
     margin: Annotated[float, typer.Option(
         help="Fraction of every limit the achievable optimum keeps free (as optimise)")] =
         0.05,
@@ -383,6 +385,7 @@ def bound(
 ) -> None:
     """Achievable optimum U (non-causal optimal control from an MTS's trajectory, re-simulated)
     and certified lower bound L (convex relaxation) of the VMPE of each record."""
+    from ..mda import load_mts_or_drive
     from ..ocp.cli_support import print_bounds, run_bounds
 
     _check_out(json_out, (".json",), "--json")
@@ -390,9 +393,11 @@ def bound(
     if lower_only and signals:
         raise CuetuneError("--signals writes the optimum's trajectory, which --lower-only "
                            "does not compute; drop one of them")
+    the_mts = None if mts is None else load_mts_or_drive(mts)
+    the_start = load_mts_or_drive(start_mts)
     recs = _load_records(records, ropts)
-    results = run_bounds(recs, platform, axes=_axes(axes), objective=objective, mts=mts,
-                         start=start_mts, margin=margin, knot_every=knot_every,
+    results = run_bounds(recs, platform, axes=_axes(axes), objective=objective, mts=the_mts,
+                         start=the_start, margin=margin, knot_every=knot_every,
                          max_rounds=rounds, ends=ends, compute_optimum=not lower_only,
                          say=lambda m: err_console.print(escape(m), highlight=False))
     key = "lower_bound_objective" if lower_only else "optimum_objective"

@@ -8,9 +8,9 @@
 """
 
 from .base import MotionDrive, ParamSpec, Stepper, check_trajectory
-from .registry import FAMILIES, family_class, list_drive_presets, load_drive
+from .registry import FAMILIES, family_class, list_drive_presets, load_drive, load_mts_or_drive
 from .score import assess_drive, evaluate, trajectory_signals, trajectory_sums
 
 __all__ = ["FAMILIES", "MotionDrive", "ParamSpec", "Stepper", "assess_drive",
            "check_trajectory", "evaluate", "family_class", "list_drive_presets", "load_drive",
-           "trajectory_signals", "trajectory_sums"]
+           "load_mts_or_drive", "trajectory_signals", "trajectory_sums"]

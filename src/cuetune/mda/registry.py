@@ -121,5 +121,28 @@ def load_drive(source: str | Path | Any) -> MotionDrive:
     return drive_from_dict(data, where, name)
 
 
+def load_mts_or_drive(source: str | Path | Any) -> Any:
+    """What a command that took an MTS now takes: a CWA file, preset or MTS as the
+    :class:`cuetune.tuning.MotionTuningSet` that :func:`cuetune.tuning.load_mts` reads (the
+    kernel's path, its numbers unchanged), a file or preset of any other family as its
+    :class:`MotionDrive` (:func:`load_drive`).
+
+    Raises
+    ------
+    TuningError
+        As :func:`load_drive`.
+    """
+    from ..tuning import MotionTuningSet, load_mts
+
+    if isinstance(source, MotionTuningSet):
+        return source
+    drive = load_drive(source)
+    if drive.FAMILY != "cwa":
+        return drive
+    if isinstance(source, MotionDrive):
+        return source.mts  # type: ignore[attr-defined]
+    return load_mts(source)
+
+
 __all__ = ["FAMILIES", "FAMILY_MODULES", "drive_from_dict", "family_class",
-           "list_drive_presets", "load_drive"]
+           "list_drive_presets", "load_drive", "load_mts_or_drive"]

@@ -18,9 +18,11 @@ Two numbers answer the motion engineer's two questions (issue 21):
 Method of ``U`` (DESIGN.md §8: the problem as data, then the solver, then the forward chain)
 ----------------------------------------------------------------------------------------------
 1. the start MTS's trajectory ``q_0`` comes from the kernel
-   (:func:`cuetune.ocp.chain.mts_trajectory`); the trajectory is ``q_0 + c(t)`` with ``c`` a
-   cubic B-spline with a knot every ``knot_every`` samples (default 1: the acceleration at
-   every sample is free, the whole bandwidth of the record) and free ends by default
+   (:func:`cuetune.ocp.chain.mts_trajectory`), a drive's of another family from the drive
+   itself (``drive.trajectory(prep)``, :class:`DriveLike`); the trajectory is
+   ``q_0 + c(t)`` with ``c`` a cubic B-spline with a knot every ``knot_every`` samples
+   (default 1: the acceleration at every sample is free, the whole bandwidth of the record)
+   and free ends by default
    (:mod:`cuetune.ocp.spline`);
 2. :func:`cuetune.ocp.problem.assemble` linearises the kinematics (Eqns 4, 5) and the
    hexapod IK about the current trajectory and builds a second-order-cone program whose
@@ -47,19 +49,20 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import pandas as pd
 
 from .. import kernel as K
 from ..assess import prepare_record
-from ..errors import CuetuneError
+from ..errors import CuetuneError, TuningError
 from ..fileio import save_frame, write_text_atomically
 from ..metrics import AXES, DOFS, finite_or_none
 from ..optimise import DEFAULT_MARGIN
 from ..perception import Thresholds
 from ..platform import Platform, load_platform
+from ..presets import list_presets
 from ..records import FlightRecord
 from ..tuning import MotionTuningSet, load_mts
 from .chain import Judgement, Trajectory, judge, mts_trajectory
@@ -516,8 +519,50 @@ class _Named:
     name: str
 
 
-def _start_candidates(mts: MotionTuningSet | None, start: MotionTuningSet
-                      ) -> list[MotionTuningSet]:
+@runtime_checkable
+class DriveLike(Protocol):
+    """A motion drive algorithm of any family (:class:`cuetune.mda.MotionDrive`): what the
+    bound needs of it, its name and its platform trajectory at a prepared record's samples
+    (the bound knows nothing of the families: ``cuetune.mda.load_drive`` reads their files)."""
+
+    name: str
+
+    def trajectory(self, prep: K.Prepared) -> Trajectory:
+        """The platform's commanded motion at the rotation centre at every sample."""
+        ...
+
+
+#: what :func:`bound` takes as ``mts`` and ``start``
+Start = MotionTuningSet | DriveLike | str | Path
+
+
+def _load_start(source: Start) -> MotionTuningSet | DriveLike:
+    """An MTS (its file or preset through :func:`cuetune.tuning.load_mts`, CWA only) or a
+    drive of any family as it is; a CWA drive as its MTS (the kernel's trajectory, the same
+    numbers)."""
+    if isinstance(source, MotionTuningSet):
+        return source
+    if isinstance(source, str | Path):
+        try:
+            return load_mts(source)
+        except TuningError as exc:
+            family = str(source) in list_presets("mda")  # a family's preset (data/mda)
+            if not family and "not a classical washout" not in str(exc):
+                raise
+            raise TuningError(f"{source}: a motion drive family's file: pass the drive, "
+                              "cuetune.mda.load_drive(...), to the bound (`cuetune bound "
+                              "--mts` reads it itself)") from None
+    if getattr(source, "FAMILY", None) == "cwa" and isinstance(
+            getattr(source, "mts", None), MotionTuningSet):
+        return source.mts  # type: ignore[attr-defined]
+    if isinstance(source, DriveLike):
+        return source
+    raise CuetuneError(f"cannot start the bound from a {type(source).__name__}: give an MTS, "
+                       "its file or preset, or a drive of cuetune.mda.load_drive")
+
+
+def _start_candidates(mts: MotionTuningSet | DriveLike | None,
+                      start: MotionTuningSet | DriveLike) -> list[MotionTuningSet | DriveLike]:
     return [start] if mts is None else [mts, start]
 
 
@@ -526,8 +571,8 @@ def bound(
     platform: Platform | str | Path = "heliflight-r",
     axes: Sequence[str] | None = None,
     objective: str = "vmpe",
-    mts: MotionTuningSet | str | Path | None = None,
-    start: MotionTuningSet | str | Path = "heliflight-r-baseline",
+    mts: Start | None = None,
+    start: Start = "heliflight-r-baseline",
     margin: float = DEFAULT_MARGIN,
     knot_every: int = 1,
     ends: str = "free",
@@ -550,11 +595,13 @@ def bound(
     axes : axes of the objective (default all six, Eqn 14)
     objective : ``"vmpe"`` (Eqn 14, %) or ``"rmse"`` (mean RMSE of one channel's axes,
         Eqns 10, 11, in m/s² or deg/s)
-    mts : an MTS to compare with: its value, ``share_of_achievable_gain`` (with ``U``) and
-        ``gap_to_lower_bound`` (with ``L``)
-    start : the MTS the gain is measured from (default the baseline). ``U`` starts from the
-        better of ``mts`` and ``start`` that is inside the limits at the margin, so that
-        ``U`` is at most both
+    mts : an MTS (or a drive of any family, :func:`cuetune.mda.load_drive`) to compare
+        with: its value, ``share_of_achievable_gain`` (with ``U``) and
+        ``gap_to_lower_bound`` (with ``L``); a drive is judged by its own trajectory
+        (``drive.trajectory(prep)``)
+    start : the MTS (or drive) the gain is measured from (default the baseline). ``U``
+        starts from the better of ``mts``'s and ``start``'s trajectories that is inside the
+        limits at the margin, so that ``U`` is at most both
     margin : fraction of every limit ``U`` keeps free (default the optimiser's, 0.05)
     knot_every : record samples between the knots of ``U``'s correction (1: every sample,
         the record's whole bandwidth)
@@ -583,8 +630,8 @@ def bound(
     prep = prepare_record(record, platform, thresholds)
     idx, _, scale = objective_weights(prep, axes, objective)
     axes_used = tuple(AXES[i] for i in idx)
-    the_mts = None if mts is None else load_mts(mts)
-    the_start = load_mts(start)
+    the_mts = None if mts is None else _load_start(mts)
+    the_start = _load_start(start)
     judged = _judge_starts(prep, platform, axes_used, objective,
                            _start_candidates(the_mts, the_start), start_trajectory,
                            record.name)
@@ -633,14 +680,18 @@ def _check_options(record: FlightRecord, max_rounds: int, margin: float, ends: s
 
 
 def _judge_starts(prep: K.Prepared, platform: Platform, axes: tuple[str, ...], objective: str,
-                  candidates: list[MotionTuningSet], given: Trajectory | None,
+                  candidates: list[MotionTuningSet | DriveLike], given: Trajectory | None,
                   record_name: str) -> dict[str, tuple[Any, Trajectory, Judgement, float]]:
-    """Each start candidate's kernel trajectory, its judgement and objective value, by name;
-    ``given`` (a trajectory at the record's samples) as ``"given trajectory"``."""
+    """Each start candidate's trajectory (an MTS's from the kernel, a drive's its own), its
+    judgement and objective value, by name; ``given`` (a trajectory at the record's samples)
+    as ``"given trajectory"``."""
     idx, _, scale = objective_weights(prep, axes, objective)
     judged = {}
     for m in candidates:
-        tr = mts_trajectory(m.to_params(), prep)
+        if isinstance(m, MotionTuningSet):
+            tr = mts_trajectory(m.to_params(), prep)
+        else:
+            tr = _drive_trajectory(m, prep, record_name)
         jd = judge(tr, prep, platform, axes)
         judged[m.name] = (m, tr, jd, _objective_value(jd, idx, scale, objective))
     if given is not None:
@@ -651,6 +702,23 @@ def _judge_starts(prep: K.Prepared, platform: Platform, axes: tuple[str, ...], o
         judged["given trajectory"] = (_Named("given trajectory"), given, jd,
                                       _objective_value(jd, idx, scale, objective))
     return judged
+
+
+def _drive_trajectory(drive: DriveLike, prep: K.Prepared, record_name: str) -> Trajectory:
+    """``drive.trajectory(prep)``, refused when not ``(n, 6)`` or not finite (a diverging
+    drive), naming the drive and the first bad sample."""
+    tr = drive.trajectory(prep)
+    for kind in ("pose", "rate", "accel"):
+        a = np.asarray(getattr(tr, kind))
+        if a.shape != (prep.n, 6):
+            raise CuetuneError(f"{record_name}: drive {drive.name!r}: trajectory {kind} has "
+                               f"shape {a.shape}, expected ({prep.n}, 6)")
+        bad = np.argwhere(~np.isfinite(a))
+        if bad.size:
+            raise CuetuneError(f"{record_name}: drive {drive.name!r}: trajectory {kind} is not "
+                               f"finite at sample {bad[0][0]}: the drive diverged; check its "
+                               "parameters")
+    return tr
 
 
 def share_of_achievable_gain(start_value: float, mts_value: float, optimum_value: float
@@ -666,7 +734,8 @@ def share_of_achievable_gain(start_value: float, mts_value: float, optimum_value
 
 
 def _comparison(result: BoundResult, mts: tuple, start: tuple) -> dict[str, Any]:
-    """The MTS and the start MTS, judged by the forward chain (their kernel trajectories)."""
+    """The MTS and the start MTS, judged by the forward chain (their kernel trajectories, a
+    drive's own)."""
     keep = 1.0 - result.margin
     m, _, jm, vm = mts
     s, _, js, vs = start
