@@ -78,3 +78,45 @@ def test_bound_refuses_a_diverging_drive_trajectory() -> None:
     with pytest.raises(Exception, match="drive 'broken': trajectory accel is not finite at "
                                         "sample 7"):
         bound(rec, PLATFORM, mts=Broken(), compute_lower=False, max_rounds=1)
+
+
+# ---- the campaign's mts = [...] ----------------------------------------------------------------
+def test_campaign_assesses_a_family_and_reassesses_a_changed_weight_without_reflying(
+        tmp_path: Path) -> None:
+    """A family file in ``mts = [...]``: its row equals ``assess_drive`` on the stored record;
+    one weight changed re-assesses that drive only and flies nothing; the CWA's case hash is
+    the MTS's as before (``content_hash("mts", MTS)``)."""
+    from cuetune.campaign import load_campaign, run_campaign
+    from cuetune.campaign.cases import content_hash
+    from cuetune.mda.optimal import OptimalWashout
+    from cuetune.tuning import load_mts
+
+    OptimalWashout(name="lq").save(tmp_path / "lq.toml")
+    camp = tmp_path / "c.toml"
+    camp.write_text('name = "fam"\n[[group]]\nname = "hov"\nscenario = "hover"\n'
+                    'wind_kt = [20]\nseed_count = 1\nmts = ["heliflight-r-baseline", '
+                    '"lq.toml"]\n[group.options]\nduration_s = 3.0\n', encoding="utf-8")
+    out = tmp_path / "out"
+    first = run_campaign(load_campaign(camp), out, scheduler="serial")
+    assert first.complete and (first.flown, first.assessed) == (1, 2)
+    t1 = first.table.set_index("mts")
+    assert t1.loc["heliflight-r-baseline", "mts_hash"] == content_hash(
+        "mts", load_mts("heliflight-r-baseline"))
+    rec = load_record(out / "flights" / f"{t1.loc['lq', 'flight_hash']}.parquet")
+    lq = load_drive(tmp_path / "lq.toml")
+    assert t1.loc["lq", "vmpe"] == pytest.approx(
+        assess_drive(rec, lq, signals=False).vmpe, rel=1e-12)
+    assert load_drive(out / "mts" / f"{t1.loc['lq', 'mts_hash']}.toml").values == lq.values
+    # one weight changed, the name kept: the drive is re-assessed, nothing re-flown
+    lq2 = lq.with_values({"q_pos_x": 4.0 * lq.value("q_pos_x")})
+    lq2.save(tmp_path / "lq.toml")
+    second = run_campaign(load_campaign(camp), out, scheduler="serial")
+    assert (second.flown, second.reused_flights) == (0, 1)
+    assert (second.assessed, second.reused_assessments) == (1, 1)
+    t2 = second.table.set_index("mts")
+    assert t2.loc["lq", "assess_hash"] != t1.loc["lq", "assess_hash"]
+    assert t2.loc["heliflight-r-baseline", "assess_hash"] == t1.loc["heliflight-r-baseline",
+                                                                     "assess_hash"]
+    want = assess_drive(rec, lq2, signals=False).vmpe
+    assert t2.loc["lq", "vmpe"] == pytest.approx(want, rel=1e-12)
+    assert abs(want - t1.loc["lq", "vmpe"]) > 1e-6  # the weight matters on this record

@@ -5,8 +5,10 @@ canonical JSON of the inputs (sorted keys, floats by ``repr``) and the cuetune v
 (:data:`CASE_FORMAT` too, so that a change of what a case stores invalidates old parts). A
 flight's hash covers the scenario, the grid point, the seed and every scenario option (with its
 default filled in); an assessment's hash covers the flight's hash, the MTS's content (every
-coefficient, not its file name), the platform's content and the VMPE's axes. So changing only
-the MTSs re-assesses without re-flying, and changing the cuetune version redoes everything.
+coefficient, not its file name; for a motion drive of another family its family, name,
+parameters and settings, :func:`mts_hash`), the platform's content and the VMPE's axes. So
+changing only the MTSs (or one weight of a drive) re-assesses without re-flying, and changing
+the cuetune version redoes everything.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from .. import __version__
+from ..mda.base import MotionDrive
 from ..platform import Platform
 from ..records import FlightRecord
 from ..tuning import MotionTuningSet
@@ -62,8 +65,22 @@ def content_hash(kind: str, payload: Any) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def mts_hash(mts: MotionTuningSet) -> str:
-    """Content hash of an MTS: every setting and its name (which the results show)."""
+#: what a campaign assesses: a classical MTS or a motion drive of another family
+Assessed = MotionTuningSet | MotionDrive
+
+
+def mts_hash(mts: Assessed) -> str:
+    """Content hash of an MTS: every setting and its name (which the results show).
+
+    A drive of another family (:mod:`cuetune.mda`) hashes its family, name, parameters and
+    settings (not its search bounds, which do not change an assessment). A CWA drive hashes
+    as its MTS, so that a CWA's hash is the same however it was loaded.
+    """
+    if isinstance(mts, MotionDrive):
+        if mts.FAMILY == "cwa":
+            return content_hash("mts", mts.mts)  # type: ignore[attr-defined]
+        return content_hash("mda", {"family": mts.FAMILY, "name": mts.name,
+                                    "parameters": mts.values, "settings": mts.settings})
     return content_hash("mts", mts)
 
 
@@ -187,18 +204,18 @@ class FlightCase:
 
 @dataclass(frozen=True)
 class AssessCase:
-    """One MTS assessed on one flight on one platform.
+    """One MTS (or motion drive of any family) assessed on one flight on one platform.
 
     Attributes
     ----------
     flight : the flight
-    mts : the Motion Tuning Set
+    mts : the Motion Tuning Set, or a :class:`cuetune.mda.MotionDrive`
     platform : the platform
     axes : the VMPE's axes (None: all six; ``"dominant"``; or a tuple of axis names)
     """
 
     flight: FlightCase
-    mts: MotionTuningSet
+    mts: Assessed
     platform: Platform = field(compare=False)
     axes: str | tuple[str, ...] | None = None
 

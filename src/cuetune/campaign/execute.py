@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ScenarioError
+from ..mda.base import MotionDrive
 from ..platform import Platform
 from ..records import FlightRecord
 from ..tuning import MotionTuningSet
@@ -45,7 +46,7 @@ class Job:
     """One assessment to make on a work item's record."""
 
     assess_hash: str
-    mts: MotionTuningSet
+    mts: MotionTuningSet | MotionDrive
     mts_hash: str
     platform: Platform
     platform_hash: str
@@ -90,8 +91,11 @@ def fly_task(case: FlightCase) -> FlightRecord | Failed:
 
 def assess_task(record: FlightRecord | Failed, flight_hash: str,
                 flight_inputs: dict[str, Any], jobs: Sequence[Job]) -> list[dict[str, Any]]:
-    """The rows (:func:`~cuetune.campaign.store.result_row`) of ``jobs`` on ``record``."""
+    """The rows (:func:`~cuetune.campaign.store.result_row`) of ``jobs`` on ``record``: an
+    MTS assessed by :func:`cuetune.assess.assess`, a drive of another family by
+    :func:`cuetune.mda.assess_drive` (the same chain and metrics)."""
     from ..assess import assess, prepare_record
+    from ..mda.score import assess_drive
     from .store import result_row
 
     if isinstance(record, Failed):
@@ -102,8 +106,9 @@ def assess_task(record: FlightRecord | Failed, flight_hash: str,
         prep = prepared.get(job.platform_hash)
         if prep is None:
             prep = prepared[job.platform_hash] = prepare_record(record, job.platform)
-        result = assess(record, job.mts, job.platform, axes=_axes_arg(job.axes), signals=False,
-                        prepared=prep)
+        how = assess if isinstance(job.mts, MotionTuningSet) else assess_drive
+        result = how(record, job.mts, job.platform, axes=_axes_arg(job.axes),  # type: ignore
+                     signals=False, prepared=prep)
         rows.append(result_row(result, flight_hash, flight_inputs, job.assess_hash,
                                job.mts_hash, job.platform_hash))
     return rows

@@ -29,6 +29,8 @@ import pandas as pd
 
 from ..errors import CuetuneError
 from ..fileio import write_text_atomically
+from ..mda.base import MotionDrive
+from ..mda.registry import load_mts_or_drive
 from ..platform import Platform, load_platform
 from ..provenance import versions as _versions
 from ..records import FlightRecord
@@ -53,7 +55,7 @@ class Plan:
     platform: Platform
     flights: dict[str, FlightCase]
     assessments: dict[str, AssessCase]
-    mts: dict[str, MotionTuningSet]
+    mts: dict[str, MotionTuningSet | MotionDrive]
     rows: list[tuple[str, str, str]]
     flight_groups: dict[str, list[str]]
     #: group → its flight hashes, in order
@@ -76,7 +78,7 @@ def plan_campaign(spec: CampaignSpec) -> Plan:
         raise CampaignError(f"{spec.source}: platform: {exc}") from None
     flights: dict[str, FlightCase] = {}
     assessments: dict[str, AssessCase] = {}
-    mts_by_hash: dict[str, MotionTuningSet] = {}
+    mts_by_hash: dict[str, MotionTuningSet | MotionDrive] = {}
     rows: list[tuple[str, str, str]] = []
     flight_groups: dict[str, list[str]] = {}
     group_flights: dict[str, list[str]] = {}
@@ -91,7 +93,7 @@ def plan_campaign(spec: CampaignSpec) -> Plan:
         mts_list = []
         for ref in group.mts:
             try:
-                mts_list.append(load_mts(spec.resolve(ref)))
+                mts_list.append(load_mts_or_drive(spec.resolve(ref)))
             except Exception as exc:
                 raise CampaignError(f"{spec.source}: group {gname}: mts {ref!r}: {exc}") from None
         for m in mts_list:
@@ -478,7 +480,7 @@ def record_hash(record: FlightRecord) -> str:
 
 
 def assess_cases(records: Sequence[FlightRecord],
-                 mts_list: Sequence[MotionTuningSet | str | Path],
+                 mts_list: Sequence[MotionTuningSet | MotionDrive | str | Path],
                  platform: Platform | str | Path = "heliflight-r",
                  axes: str | Sequence[str] | None = None, *, engine: Engine | None = None,
                  scheduler: str | None = None, workers: int | None = None,
@@ -491,7 +493,7 @@ def assess_cases(records: Sequence[FlightRecord],
 
     plat = platform if isinstance(platform, Platform) else load_platform(platform)
     ph = platform_hash(plat)
-    loaded = [load_mts(m) for m in mts_list]
+    loaded = [load_mts_or_drive(m) for m in mts_list]
     ax = axes_key(axes)
     items = []
     order: list[str] = []

@@ -26,6 +26,7 @@ import pandas as pd
 from ..assess import Assessment
 from ..errors import CuetuneError
 from ..fileio import write_atomically, write_text_atomically
+from ..mda.base import MotionDrive
 from ..metrics import AXES, DOFS, KINDS, worst_margin
 from ..records import FlightRecord, load_record
 from ..tuning import MotionTuningSet
@@ -167,7 +168,8 @@ class Store:
             return pd.DataFrame()
         return pd.concat(frames, ignore_index=True)
 
-    def save_mts(self, mts: MotionTuningSet, mts_hash: str) -> Path:
+    def save_mts(self, mts: MotionTuningSet | MotionDrive, mts_hash: str) -> Path:
+        """``mts/<hash>.toml``: the MTS's file, or a drive's of another family."""
         return write_text_atomically(self.root / "mts" / f"{mts_hash}.toml", mts.to_toml())
 
     # ---- manifest

@@ -132,10 +132,15 @@ def load_mts_or_drive(source: str | Path | Any) -> Any:
     TuningError
         As :func:`load_drive`.
     """
-    from ..tuning import MotionTuningSet, load_mts
+    from ..tuning import MotionTuningSet, list_mts_presets, load_mts
 
     if isinstance(source, MotionTuningSet):
         return source
+    if isinstance(source, str | Path) and not Path(source).is_file() and str(source) not in (
+            list_mts_presets() + list_drive_presets()) and Path(source).suffix != ".toml":
+        every = list_mts_presets() + list_drive_presets()
+        raise TuningError(f"unknown MTS preset {str(source)!r} (nor a motion drive family's); "
+                          f"presets: {', '.join(every)} (or give a .toml file)")
     drive = load_drive(source)
     if drive.FAMILY != "cwa":
         return drive
