@@ -120,3 +120,61 @@ def test_campaign_assesses_a_family_and_reassesses_a_changed_weight_without_refl
     want = assess_drive(rec, lq2, signals=False).vmpe
     assert t2.loc["lq", "vmpe"] == pytest.approx(want, rel=1e-12)
     assert abs(want - t1.loc["lq", "vmpe"]) > 1e-6  # the weight matters on this record
+
+
+# ---- ladder --mts FAMILY ----------------------------------------------------------------------
+def _unit_cube(drive, values: np.ndarray) -> np.ndarray:
+    """A parameter vector in the unit cube of ``drive``'s bounds (log where the spec says),
+    computed here from the specs, not by the search's own encoder."""
+    out = []
+    for spec, v in zip(drive.SPECS, values, strict=True):
+        lo, hi = drive.bounds()[0][drive.names.index(spec.name)], drive.bounds()[1][
+            drive.names.index(spec.name)]
+        if hi == lo:
+            out.append(0.0)
+        elif spec.log:
+            out.append((np.log(v) - np.log(lo)) / (np.log(hi) - np.log(lo)))
+        else:
+            out.append((v - lo) / (hi - lo))
+    return np.array(out)
+
+
+def test_ladder_of_a_family_spaces_rungs_on_the_unit_cube_path(tmp_path: Path) -> None:
+    """``ladder --mts SOFT.toml --optimum heliflight-r-optimal``: four rungs of the optimal
+    family whose VMPE (re-assessed from the written files) is evenly spaced from the start's
+    to the optimum's within 2 % of a step, each inside 95 % of every limit, each on the
+    straight unit-cube segment between the two ends; CWA-only options are refused."""
+    path = tmp_path / "rec.csv"
+    _rigid_body_record(duration_s=3.0, rate_hz=25.0).save(path)
+    rec = load_record(path)
+    best = load_drive("heliflight-r-optimal")
+    hi = best.bounds()[1]
+    soft = best.with_values({n: float(h) for n, h in zip(best.names, hi, strict=True)
+                             if n.startswith("r_")}, name="soft")  # heavy control penalties
+    soft.save(tmp_path / "soft.toml")
+    out = tmp_path / "rungs"
+    r = runner.invoke(app, ["ladder", str(path), "--mts", str(tmp_path / "soft.toml"),
+                            "--optimum", "heliflight-r-optimal", "--out-dir", str(out),
+                            "--json", str(tmp_path / "l.json")])
+    assert r.exit_code == 0, r.output
+    names = ["benign", "intermediate", "responsive", "optimised"]
+    rungs = [load_drive(out / f"{n}.toml") for n in names]
+    assert all(d.FAMILY == "optimal" for d in rungs)
+    got = [assess_drive(rec, d, PLATFORM, signals=False) for d in rungs]
+    v = np.array([a.vmpe_nrmse_percent for a in got])
+    v0 = assess_drive(rec, soft, PLATFORM, signals=False).vmpe_nrmse_percent
+    v1 = assess_drive(rec, best, PLATFORM, signals=False).vmpe_nrmse_percent
+    step = (v1 - v0) / 3
+    assert step < -1.0  # a real spread: several % of VMPE between the ends
+    np.testing.assert_allclose(v, v0 + step * np.arange(4), rtol=0, atol=0.02 * abs(step))
+    for a in got:
+        use = worst_margin({k: np.asarray(x)[None] for k, x in a.summary.items()})[0]
+        assert use <= 0.95
+    z0, z1 = _unit_cube(soft, soft.vector()), _unit_cube(soft, best.vector())
+    table = json.loads((tmp_path / "l.json").read_text())["rungs"]
+    for d, row in zip(rungs, table, strict=True):
+        np.testing.assert_allclose(_unit_cube(soft, d.vector()),
+                                   z0 + row["path_fraction"] * (z1 - z0), atol=1e-9)
+    bad = runner.invoke(app, ["ladder", str(path), "--mts", "heliflight-r-optimal",
+                              "--out-dir", str(out), "--free", "gains"])
+    assert bad.exit_code == 2 and "--free work only for the CWA" in bad.output

@@ -263,11 +263,14 @@ def ladder(
     records: Annotated[list[Path] | None, typer.Argument(
         help="Training flight records (or --train)")] = None,
     out_dir: Annotated[Path | None, typer.Option(help="Folder for the rung MTS files")] = None,
-    mts: Annotated[str, typer.Option(help="MTS to start from: preset or TOML")] =
+    mts: Annotated[str, typer.Option(
+        help="MTS to start from: preset or TOML; or a motion drive family's file or preset "
+             "(its rungs then run in the family's unit cube; docs/mda.md)")] =
         "heliflight-r-baseline",
     rungs: Annotated[int, typer.Option(help="Number of MTSs (4: benign..optimised)")] = 4,
     optimum: Annotated[str | None, typer.Option(
-        help="Use this MTS as the optimum instead of optimising")] = None,
+        help="Use this MTS (or tuned drive of --mts's family) as the optimum instead of "
+             "optimising")] = None,
     platform: Annotated[str, typer.Option(help="Platform preset or TOML")] = "heliflight-r",
     method: Annotated[str, typer.Option(help="de or cmaes")] = "de",
     budget: Annotated[int, typer.Option(help=_BUDGET_HELP)] = 20000,
@@ -295,13 +298,27 @@ def ladder(
     """
     from ..optimise import SearchInterrupted
     from ..optimise import ladder as run_ladder
-    from ..tuning import load_bounds, load_mts
+    from ..tuning import MotionTuningSet, load_bounds, load_mts
 
     if out_dir is None:
         raise CuetuneError("give --out-dir, the folder for the rung MTS files")
     if out_dir.exists() and not out_dir.is_dir():
         raise CuetuneError(f"{out_dir}: exists and is not a folder")
     _check_out(json_out, (".json",), "--json")
+    from ..mda import load_mts_or_drive
+
+    start = load_mts_or_drive(mts)
+    if not isinstance(start, MotionTuningSet):
+        from ._mda import refuse_cwa_only
+
+        refuse_cwa_only(start.FAMILY, free=free, bounds=bounds, validate=validate,
+                        calibrate=calibrate, limit_quantile=limit_quantile,
+                        method=method != "de")
+        recs, _, _ = training_and_validation(records, train, None, ropts)
+        _ladder_family(recs, start, optimum, platform, rungs,
+                       FAMILY_DEFAULT_BUDGET if budget == 20000 else budget, seed, robust,
+                       margin, _axes(axes), out_dir, json_out)
+        return
     bnds = load_bounds(bounds) if bounds else None
     recs, vals, cals = training_and_validation(records, train, validate, ropts, calibrate)
     from ..assess import check_vmpe_possible
@@ -343,6 +360,31 @@ def ladder(
             f"interrupted after {result.evaluations} evaluations in {result.seconds:.1f} s: "
             f"the ladder is built on the best MTS within the limits so far; rungs written to "
             f"{out_dir}")
+
+
+def _ladder_family(recs: list[Any], start: Any, optimum: str | None, platform: str,
+                   rungs: int, budget: int, seed: int, robust: str, margin: float,
+                   axes: Any, out_dir: Path, json_out: Path | None) -> None:
+    """``ladder --mts FAMILY``: :func:`cuetune.mda.ladder.drive_ladder`, rungs written."""
+    from ..mda import load_drive
+    from ..mda.ladder import drive_ladder
+    from ..provenance import versions
+
+    if optimum is None:
+        console.print(f"CMA-ES over the {len(start.names)} parameters of family "
+                      f"{start.FAMILY!r} (start {escape(start.name)}) on {len(recs)} "
+                      f"record(s), budget {budget}", highlight=False)
+    drives, table, res = drive_ladder(recs, start, platform, rungs=rungs,
+                                      optimum=None if optimum is None else load_drive(optimum),
+                                      axes=axes, margin=margin, robust=robust, budget=budget,
+                                      seed=seed)
+    _write_rungs(drives, table, out_dir, calibrated=False)
+    console.print(_LIMIT_NOTE, highlight=False)
+    if json_out:
+        write_json(json_out, {"family": start.FAMILY, "start": start.name,
+                              "rungs": table.to_dict(orient="records"),
+                              "tuning_evaluations": None if res is None else res.evaluations,
+                              "versions": versions()})
 
 
 # ---- bound (issues 15, 21): the achievable optimum U and the certified lower bound L -------
