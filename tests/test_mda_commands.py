@@ -178,3 +178,104 @@ def test_ladder_of_a_family_spaces_rungs_on_the_unit_cube_path(tmp_path: Path) -
     bad = runner.invoke(app, ["ladder", str(path), "--mts", "heliflight-r-optimal",
                               "--out-dir", str(out), "--free", "gains"])
     assert bad.exit_code == 2 and "--free work only for the CWA" in bad.output
+
+
+# ---- tune (the browser tuner) -----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def family_tuner(tmp_path_factory: pytest.TempPathFactory):
+    """A tuner session on the optimal family's preset, one 4-s record."""
+    from cuetune.tuner import TunerSession
+
+    path = tmp_path_factory.mktemp("fam-tuner") / "rec.csv"
+    _rigid_body_record(duration_s=4.0, rate_hz=25.0).save(path)
+    rec = load_record(path)
+    return TunerSession([rec], load_drive("heliflight-r-optimal"), PLATFORM), rec, path
+
+
+def test_tuner_sliders_are_the_family_parameters_and_numbers_are_assess_drive(family_tuner
+                                                                              ) -> None:
+    """``tune --mts heliflight-r-optimal``: one control per parameter of SPECS with its bounds,
+    unit and scale; an edited drive (the file's structure as JSON) is assessed as
+    ``assess_drive`` assesses it; a CWA MTS is refused in that session; save/parse round-trip;
+    the optimiser returns a drive of the family no worse than its start."""
+    from cuetune.tuner.session import mts_from_json, mts_from_toml, mts_to_json
+    from cuetune.tuning import load_mts
+
+    session, rec, _ = family_tuner
+    drive = load_drive("heliflight-r-optimal")
+    info = session.info()
+    assert info["family"] == "optimal"
+    lo, hi = drive.bounds()
+    assert [t["name"] for t in info["tuned"]] == [s.name for s in drive.SPECS]
+    assert [t["min"] for t in info["tuned"]] == lo.tolist()
+    assert [t["max"] for t in info["tuned"]] == hi.tolist()
+    assert [t["log"] for t in info["tuned"]] == [s.log for s in drive.SPECS]
+    assert info["start"]["parameters"] == drive.values
+    edited = mts_to_json(drive)
+    edited["parameters"]["q_pos_x"] = 3.0 * drive.value("q_pos_x")
+    out = session.assess_all(mts_from_json(edited), view={"record": 0, "points": 50})
+    want = assess_drive(rec, drive.with_values({"q_pos_x": edited["parameters"]["q_pos_x"]}),
+                        PLATFORM, signals=False)
+    assert out["records"][0]["vmpe_nrmse_percent"] == pytest.approx(want.vmpe_nrmse_percent,
+                                                                    rel=1e-12)
+    assert out["records"][0]["vmpe_nrmse_percent"] != pytest.approx(
+        info["start_result"]["records"][0]["vmpe_nrmse_percent"], rel=1e-6)
+    assert out["sinacori"] == {} and len(out["view"]["t"]) <= 60
+    with pytest.raises(Exception, match="this session tunes family 'optimal'"):
+        session.assess_all(load_mts("heliflight-r-baseline"))
+    back = mts_from_toml(mts_from_json(edited).to_toml(), "x.toml")
+    assert mts_to_json(back)["parameters"] == edited["parameters"]
+    session.start_optimise(mts_from_json(edited), budget=6)
+    st = session.wait_optimise(120.0)
+    assert st["state"] == "done", st
+    best = mts_from_json(st["result"])
+    assert best.FAMILY == "optimal"
+    v_best = assess_drive(rec, best, PLATFORM, signals=False).vmpe_nrmse_percent
+    assert v_best <= want.vmpe_nrmse_percent + 1e-9
+
+
+def test_tuner_page_of_a_family_shows_its_sliders_and_the_assess_drive_vmpe(family_tuner
+                                                                            ) -> None:
+    """The page in headless chromium on an optimal-family session: one slider per parameter,
+    no CWA control; typing a weight shows the VMPE ``assess_drive`` gives; no console error."""
+    from test_tuner_browser import ARGS, CHROMIUM, _need_browser
+
+    from cuetune.tuner import TunerServer
+
+    session, rec, _ = family_tuner
+    drive = load_drive("heliflight-r-optimal")
+    sync_playwright = _need_browser()
+    server = TunerServer(session, port=0)
+    server.start_background()
+    pw = sync_playwright().start()
+    try:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        errors: list[str] = []
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(server.url)
+        page.wait_for_function("() => window.cuetuneTimings && window.cuetuneTimings.length > 0",
+                               timeout=60000)
+        ids = page.evaluate("""() => [...document.querySelectorAll(
+            '#coefficients input[type=range]')].map(e => e.id.slice(3))""")
+        assert ids == [s.name for s in drive.SPECS]
+        assert page.locator("#lim-enabled").count() == 0
+        n = page.evaluate("() => window.cuetuneTimings.length")
+        box = page.locator("#ctl-q_pos_x")
+        box.fill("0.5")
+        box.press("Enter")
+        box.blur()
+        page.wait_for_function(f"() => window.cuetuneTimings.length > {n}")
+        page.wait_for_timeout(50)
+        want = assess_drive(rec, drive.with_values({"q_pos_x": 0.5}), PLATFORM,
+                            signals=False).vmpe_nrmse_percent
+        cell = page.locator("#vmpe-0")
+        assert float(cell.get_attribute("data-value")) == pytest.approx(want, rel=1e-12)
+        assert cell.inner_text() == f"{want:.2f}"
+        assert not errors, errors
+        browser.close()
+    finally:
+        pw.stop()
+        server.shutdown()
+        server.server_close()

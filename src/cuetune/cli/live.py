@@ -95,7 +95,9 @@ def drive(
 @record_options
 def tune(
     records: Annotated[list[Path], typer.Argument(help="Flight records: .csv, .parquet or .mat")],
-    mts: Annotated[str, typer.Option(help="Start MTS: preset name or TOML file")] =
+    mts: Annotated[str, typer.Option(
+        help="Start MTS: preset name or TOML file; or a motion drive family's file or preset "
+             "(the sliders are then its parameters; docs/mda.md)")] =
         "heliflight-r-baseline",
     platform: Annotated[str, typer.Option(help="Platform preset name or TOML file")] =
         "heliflight-r",
@@ -108,11 +110,11 @@ def tune(
     ropts: RecordOptions,
 ) -> None:
     """Tune an MTS in the browser: move a coefficient, see VMPE, platform and Sinacori change."""
+    from ..mda import load_mts_or_drive
     from ..platform import load_platform
     from ..tuner import TunerSession, serve
-    from ..tuning import load_mts
 
-    start = load_mts(mts)
+    start = load_mts_or_drive(mts)
     plat = load_platform(platform)
     recs = _load_records(records, ropts)
     console.print(f"preparing {len(recs)} record(s) on {plat.name}...", highlight=False)

@@ -8,6 +8,13 @@ the signals for the plots are the columns of :func:`cuetune.assess.signals_frame
 
 The server (:mod:`cuetune.tuner.server`) only routes requests here, so the whole API can be
 tested without HTTP or a browser.
+
+A session may tune a motion drive of another family (:mod:`cuetune.mda`) instead of a CWA
+MTS: its controls are then the family's parameters (``SPECS``: bounds, units, log scale), the
+drive travels as its file's structure (``family``, ``name``, ``parameters``, ``bounds``,
+``settings``), every number comes from :func:`cuetune.mda.assess_drive` (the chain ``cuetune
+assess --mts`` uses for that family), there are no Sinacori points (no 1 rad/s filter gain is
+defined for every family) and the optimiser is :func:`cuetune.mda.tune.optimise_drive`.
 """
 
 from __future__ import annotations
@@ -30,6 +37,9 @@ from ..assess import Assessment, assess, prepare_record
 from ..criteria.sinacori import DEFAULT_CRITERION, get_criterion, sinacori
 from ..errors import CuetuneError, TuningError
 from ..frames import G0
+from ..mda.base import MotionDrive
+from ..mda.registry import drive_from_dict, load_drive
+from ..mda.score import assess_drive
 from ..metrics import AXES, DOFS
 from ..optimise import DEFAULT_MARGIN, METHODS, SearchInterrupted, optimise
 from ..perception import OTOLITH, Thresholds
@@ -72,10 +82,18 @@ def robust_mean(values: Sequence[float | None]) -> float | None:
     return float(np.mean(np.asarray(values, dtype=float)))
 
 
-def mts_from_json(data: Any) -> MotionTuningSet:
-    """An MTS from its TOML structure given as JSON (a dict); bad input raises TuningError."""
+#: what a session tunes: a CWA MTS or a motion drive of another family
+Tuned = MotionTuningSet | MotionDrive
+
+
+def mts_from_json(data: Any) -> Tuned:
+    """An MTS from its TOML structure given as JSON (a dict), or a drive of another family
+    when it has ``family`` (not ``"cwa"``); bad input raises TuningError."""
     if not isinstance(data, dict):
         raise TuningError("mts: expected an object in the MTS file's structure")
+    if data.get("family", "cwa") != "cwa":
+        return drive_from_dict(data, "mts")
+    data = {k: v for k, v in data.items() if k != "family"}
     try:
         return MotionTuningSet.model_validate(data)
     except ValidationError as exc:
@@ -85,23 +103,44 @@ def mts_from_json(data: Any) -> MotionTuningSet:
         raise TuningError(f"mts: {loc}: {msg}") from None
 
 
-def mts_to_json(mts: MotionTuningSet) -> dict[str, Any]:
-    """The MTS in its TOML file's structure as JSON-ready data (see :func:`mts_from_json`)."""
+def mts_to_json(mts: Tuned) -> dict[str, Any]:
+    """The MTS (or drive) in its TOML file's structure as JSON-ready data (see
+    :func:`mts_from_json`); a drive's ``bounds`` holds every parameter's search bounds."""
+    if isinstance(mts, MotionDrive):
+        lo, hi = mts.bounds()
+        return {"family": mts.FAMILY, "name": mts.name, "description": mts.description,
+                "parameters": mts.values,
+                "bounds": {n: [float(a), float(b)] for n, a, b in zip(mts.names, lo, hi,
+                                                                      strict=True)},
+                "settings": dict(mts.settings)}
     data = mts.model_dump(mode="json")
     data["bounds"] = {k: list(v) for k, v in mts.bounds.items()}
     return data
 
 
-def mts_from_toml(text: str, name: str = "loaded.toml") -> MotionTuningSet:
-    """Parse MTS TOML text with :func:`cuetune.tuning.load_mts` (same checks and messages)."""
+def mts_from_toml(text: str, name: str = "loaded.toml") -> Tuned:
+    """Parse MTS TOML text with :func:`cuetune.tuning.load_mts` (same checks and messages);
+    a file with ``family`` (not ``"cwa"``) with :func:`cuetune.mda.load_drive`."""
     safe = Path(name).name or "loaded.toml"
     if not safe.lower().endswith(".toml"):
         safe += ".toml"
     with tempfile.TemporaryDirectory(prefix="cuetune-tuner-") as tmp:
         path = Path(tmp) / safe
         path.write_text(text, encoding="utf-8")
-        mts = load_mts(path)
+        family = _family_of(text)
+        mts = load_mts(path) if family == "cwa" else load_drive(path)
     return mts
+
+
+def _family_of(text: str) -> Any:
+    """The ``family`` key of a TOML text (``"cwa"`` when absent or the text is not TOML: the
+    MTS loader then says what is wrong)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(text).get("family", "cwa")
+    except tomllib.TOMLDecodeError:
+        return "cwa"
 
 
 def decimate_index(n: int, points: int) -> np.ndarray:
@@ -123,17 +162,22 @@ class TunerSession:
     Parameters
     ----------
     records : flight records (each assessed at its own rate, as ``cuetune assess`` does)
-    start : the start MTS (shown beside the current one)
+    start : the start MTS (shown beside the current one), or a drive of another family (the
+        session then tunes that family's parameters)
     platform : the motion platform
     axes : axes averaged in the VMPE (default all six), as ``cuetune assess --axes``
     thresholds : perception thresholds (default SIMONA)
     """
 
-    def __init__(self, records: Sequence[FlightRecord], start: MotionTuningSet,
+    def __init__(self, records: Sequence[FlightRecord], start: Tuned,
                  platform: Platform, axes: Sequence[str] | None = None,
                  thresholds: Thresholds | None = None) -> None:
         if not records:
             raise CuetuneError("no records to tune on: give at least one flight record")
+        if isinstance(start, MotionDrive) and start.FAMILY == "cwa":
+            start = start.mts  # type: ignore[attr-defined]
+        #: the family tuned: "cwa" (an MTS) or a motion drive family's name
+        self.family = start.FAMILY if isinstance(start, MotionDrive) else "cwa"
         self.records = list(records)
         self.platform = platform
         self.axes = list(axes) if axes else None
@@ -152,18 +196,28 @@ class TunerSession:
         self.start_result = self.assess_all(start, remember=False)
 
     # ----- assessment -----------------------------------------------------------------------
-    def assessments(self, mts: MotionTuningSet, signals_for: int | None = None
-                    ) -> list[Assessment]:
-        """:func:`assess` on every record (signals only for record ``signals_for``)."""
+    def _check_family(self, mts: Tuned) -> None:
+        """Refuse an MTS or drive of another family than the session's."""
+        family = mts.FAMILY if isinstance(mts, MotionDrive) else "cwa"
+        if family != self.family:
+            raise CuetuneError(f"mts: family {family!r}, but this session tunes family "
+                               f"{self.family!r}: restart `cuetune tune --mts` with the other "
+                               "file")
+
+    def assessments(self, mts: Tuned, signals_for: int | None = None) -> list[Assessment]:
+        """:func:`assess` (or, for a drive, :func:`cuetune.mda.assess_drive`) on every
+        record (signals only for record ``signals_for``)."""
+        how = assess_drive if isinstance(mts, MotionDrive) else assess
+
         def one(i: int) -> Assessment:
-            return assess(self.records[i], mts, self.platform, axes=self.axes,
-                          thresholds=self.thresholds, signals=(i == signals_for),
-                          prepared=self.preps[i])
+            return how(self.records[i], mts, self.platform, axes=self.axes,  # type: ignore
+                       thresholds=self.thresholds, signals=(i == signals_for),
+                       prepared=self.preps[i])
 
         # the compiled loop releases the GIL: the records run side by side on the cores
         return list(self._pool.map(one, range(len(self.records))))
 
-    def assess_all(self, mts: MotionTuningSet, view: dict[str, Any] | None = None,
+    def assess_all(self, mts: Tuned, view: dict[str, Any] | None = None,
                    remember: bool = True) -> dict[str, Any]:
         """The answer of ``POST /api/assess``.
 
@@ -175,6 +229,7 @@ class TunerSession:
             gain and phase at 1 rad/s of each channel; with ``view`` (``{"record": i, "points":
             n}``) also ``view``: that record's signals decimated for the plots.
         """
+        self._check_family(mts)
         sel = None
         points = DEFAULT_POINTS
         if view is not None:
@@ -194,7 +249,8 @@ class TunerSession:
             "robust_mean_vmpe_nrmse_percent": robust_mean([d["vmpe_nrmse_percent"]
                                                            for d in dicts]),
             "mts": mts_to_json(mts),
-            "sinacori": sinacori_points(mts, self._criterion),
+            "sinacori": ({} if isinstance(mts, MotionDrive)
+                         else sinacori_points(mts, self._criterion)),
         }
         if sel is not None:
             out["view"] = self.view(results[sel], sel, points)
@@ -236,8 +292,9 @@ class TunerSession:
 
     # ----- what the page needs once ---------------------------------------------------------
     def info(self) -> dict[str, Any]:
-        """The answer of ``GET /api/session``: records, controls, platform geometry, regions."""
-        lo, hi = self.start.tuned_bounds()
+        """The answer of ``GET /api/session``: records, controls, platform geometry, regions;
+        ``family`` the family tuned, ``tuned`` its controls (a drive's: every parameter of its
+        ``SPECS``, with its unit and description)."""
         crit = self._criterion
         hexa = self.platform.hexapod
         return {
@@ -255,10 +312,8 @@ class TunerSession:
             "rmse_units": {a: ("m/s^2" if i < 3 else "deg/s") for i, a in enumerate(AXES)},
             "channels": {"translational": list(TRANSLATIONAL), "rotational": list(ROTATIONAL),
                          "tilt": list(TILT), "all": list(CHANNELS)},
-            "tuned": [{"name": n, "min": float(a), "max": float(b),
-                       "default_min": DEFAULT_BOUNDS[n][0], "default_max": DEFAULT_BOUNDS[n][1],
-                       "log": n.endswith(".wn"), "unit": "rad/s" if n.endswith(".wn") else ""}
-                      for n, a, b in zip(TUNED_NAMES, lo, hi, strict=True)],
+            "family": self.family,
+            "tuned": self._controls(),
             "fixed_bounds": {k: list(v) for k, v in FIXED_BOUNDS.items()},
             "start": mts_to_json(self.start),
             "start_result": self.start_result,
@@ -269,13 +324,28 @@ class TunerSession:
             "optimise_methods": list(METHODS),
         }
 
+    def _controls(self) -> list[dict[str, Any]]:
+        """The sliders: the CWA's tuned coefficients, or a drive's parameters."""
+        start = self.start
+        if isinstance(start, MotionDrive):
+            lo, hi = start.bounds()
+            return [{"name": s.name, "min": float(a), "max": float(b), "default_min": s.lo,
+                     "default_max": s.hi, "log": s.log, "unit": "" if s.unit == "-" else s.unit,
+                     "description": s.description}
+                    for s, a, b in zip(start.SPECS, lo, hi, strict=True)]
+        lo, hi = start.tuned_bounds()
+        return [{"name": n, "min": float(a), "max": float(b),
+                 "default_min": DEFAULT_BOUNDS[n][0], "default_max": DEFAULT_BOUNDS[n][1],
+                 "log": n.endswith(".wn"), "unit": "rad/s" if n.endswith(".wn") else ""}
+                for n, a, b in zip(TUNED_NAMES, lo, hi, strict=True)]
+
     def current_mts(self) -> dict[str, Any]:
         """The answer of ``GET /api/mts``: the MTS last assessed (or loaded, or optimised)."""
         with self._lock:
             return mts_to_json(self.current)
 
     # ----- optimiser in a background thread -------------------------------------------------
-    def start_optimise(self, mts: MotionTuningSet, budget: int = 2000, method: str = "de",
+    def start_optimise(self, mts: Tuned, budget: int = 2000, method: str = "de",
                        seed: int = 0, free: str = "all", margin: float = DEFAULT_MARGIN,
                        robust: str = "mean") -> dict[str, Any]:
         """Run :func:`cuetune.optimise.optimise` from ``mts`` in a background thread.
@@ -284,7 +354,12 @@ class TunerSession:
         by their ``robust`` ``"mean"`` or worst (``"max"``); every limit of every record at or
         below ``1 - margin`` (the optimiser's default headroom). A cancelled run keeps the best
         MTS within the limits found so far as its ``result``, when there is one.
+
+        A drive of another family is tuned by :func:`cuetune.mda.tune.optimise_drive` (CMA-ES
+        then a compass search over its parameters; ``method`` and ``free`` do not apply); a
+        cancelled run of it stops after its current generation with no result.
         """
+        self._check_family(mts)
         if method not in METHODS:
             raise CuetuneError(f"unknown method {method!r}; choose {', '.join(METHODS)}")
         if not isinstance(budget, int) or budget < 1:
@@ -319,8 +394,39 @@ class TunerSession:
             except Exception as exc:  # the page must hear of it; the server keeps running
                 job.update(state="failed", error=f"{type(exc).__name__}: {exc}")
 
+        if isinstance(mts, MotionDrive):
+            work = self._family_work(job, mts, budget, seed, margin, robust)
         threading.Thread(target=work, name="cuetune-tuner-optimise", daemon=True).start()
         return self.optimise_status()
+
+    def _family_work(self, job: dict[str, Any], drive: MotionDrive, budget: int, seed: int,
+                     margin: float, robust: str) -> Any:
+        """The background work of a drive's optimisation (see :meth:`start_optimise`)."""
+        from ..mda.tune import optimise_drive
+
+        def progress(done: int, best: float) -> None:
+            if job["cancel"].is_set():
+                raise _Cancelled
+            job.update(evaluations=int(done),
+                       best_score=float(best) if math.isfinite(best) else None,
+                       feasible=bool(math.isfinite(best)))
+
+        def work() -> None:
+            try:
+                res = optimise_drive(self.records, drive, self.platform, axes=self.axes,
+                                     margin=margin, budget=budget, seed=seed, robust=robust,
+                                     name=f"{drive.name}-optimised", progress=progress)
+                job.update(state="done", result=mts_to_json(res.drive),
+                           evaluations=res.evaluations, feasible=res.feasible,
+                           best_score=res.objective if res.feasible else None)
+            except _Cancelled:
+                job.update(state="cancelled")
+            except CuetuneError as exc:
+                job.update(state="failed", error=str(exc))
+            except Exception as exc:  # the page must hear of it; the server keeps running
+                job.update(state="failed", error=f"{type(exc).__name__}: {exc}")
+
+        return work
 
     def optimise_status(self) -> dict[str, Any]:
         """The answer of ``GET /api/optimise``."""
@@ -348,6 +454,10 @@ class TunerSession:
                 return st
             time.sleep(0.05)
         raise CuetuneError(f"optimisation still running after {timeout_s:g} s")
+
+
+class _Cancelled(Exception):
+    """A drive's optimisation cancelled from the page."""
 
 
 def _pilot_offset(record: FlightRecord) -> list[float] | None:

@@ -53,7 +53,9 @@ async function api(method, path, body) {
 }
 
 // ----- the MTS object (the TOML file's structure) ------------------------------------------
+function isFamily() { return S.info.family && S.info.family !== "cwa"; }
 function coefPath(name) {            // "surge.k" -> ["translational", "surge", "k"]
+  if (isFamily()) return ["parameters", name];   // a motion drive family's parameter
   const [ch, c] = name.split(".");
   const ch_ = S.info.channels;
   if (ch_.translational.includes(ch)) return ["translational", ch, c];
@@ -83,6 +85,11 @@ function valueToSlider(v, b, log) {
 function buildControls() {
   const box = $("coefficients");
   box.replaceChildren();
+  if (isFamily()) {               // the family's own parameters (SPECS), nothing fixed
+    box.append(el("h3", { text: `Parameters of the ${S.info.family} family` }));
+    for (const t of S.info.tuned) box.append(coefRow(t.name));
+    return;
+  }
   const groups = [["Translational high-pass (on specific force)", "translational"],
     ["Rotational high-pass (on Euler-angle rates)", "rotational"],
     ["Tilt coordination low-pass", "tilt"]];
@@ -116,8 +123,10 @@ function coefRow(name) {
     id: `sl-${name}`, "aria-label": `${name} slider` });
   const num = el("input", { type: "number", step: "any", id: `ctl-${name}`,
     "aria-label": name });
-  const label = name.replace("tilt_", "tilt ").replace(".wn", " ωn").replace(".k", " k");
-  row.append(el("span", { text: label, title: t.unit ? `${name} [${t.unit}]` : name }), slider, num);
+  const label = isFamily() ? name
+    : name.replace("tilt_", "tilt ").replace(".wn", " ωn").replace(".k", " k");
+  const tip = (t.unit ? `${name} [${t.unit}]` : name) + (t.description ? `: ${t.description}` : "");
+  row.append(el("span", { text: label, title: tip }), slider, num);
   slider.addEventListener("input", () => {
     const v = round4(sliderToValue(+slider.value, boundsOf(name), t.log));
     setPath(S.mts, coefPath(name), v);
@@ -192,11 +201,13 @@ function refreshControls() {
   for (const inp of document.querySelectorAll("#coefficients input[data-path]")) {
     inp.value = getPath(S.mts, JSON.parse(inp.dataset.path));
   }
-  $("lim-enabled").checked = S.mts.limits.enabled;
-  for (const [i, axis] of AXES.entries()) {
-    const lim = S.mts.limits[axis];
-    $(`lim-${axis}-kind`).value = lim ? lim.kind : "none";
-    $(`lim-${axis}-level`).value = lim ? (i < 3 ? lim.level_m_s2 : lim.level_deg_s) ?? "" : "";
+  if (!isFamily()) {
+    $("lim-enabled").checked = S.mts.limits.enabled;
+    for (const [i, axis] of AXES.entries()) {
+      const lim = S.mts.limits[axis];
+      $(`lim-${axis}-kind`).value = lim ? lim.kind : "none";
+      $(`lim-${axis}-level`).value = lim ? (i < 3 ? lim.level_m_s2 : lim.level_deg_s) ?? "" : "";
+    }
   }
   $("undo").disabled = S.past.length === 0;
   $("redo").disabled = S.future.length === 0;
@@ -477,6 +488,13 @@ function drawBars() {
 function drawSinacori() {
   const c = $("sinacori"), g = c.getContext("2d"), W = c.width, H = c.height;
   const reg = S.info.sinacori_regions, cur = S.last.sinacori, st = S.info.start_result.sinacori;
+  if (isFamily()) {               // no 1 rad/s filter gain is defined for every family
+    g.clearRect(0, 0, W, H);
+    g.font = "12px system-ui, sans-serif"; g.fillStyle = COLORS.text; g.textAlign = "center";
+    g.fillText(`no Sinacori points for the ${S.info.family} family (not a set of linear filters)`,
+      W / 2, H / 2);
+    return;
+  }
   const L = 48, R = 12, T = 10, B = 34, PMAX = 120, GMAX = 1.2;
   const X = (p) => L + (W - L - R) * Math.max(0, Math.min(PMAX, p)) / PMAX;
   const Y = (gn) => H - B - (H - T - B) * Math.max(0, Math.min(GMAX, gn)) / GMAX;
@@ -715,13 +733,18 @@ async function main() {
   S.mts = structuredClone(S.info.start);
   S.committed = JSON.stringify(S.mts);
   $("where").textContent = `${S.info.records.map((r) => r.name).join(", ")} on ` +
-    `${S.info.platform.name}; start MTS ${S.info.start.name}`;
+    `${S.info.platform.name}; start ${isFamily() ? S.info.family + " drive" : "MTS"} ` +
+    `${S.info.start.name}`;
   const sel = $("record-select");
   S.info.records.forEach((r, i) => sel.append(el("option", { value: String(i),
     text: `${r.name} (${r.duration_s.toFixed(0)} s, ${r.rate_hz.toFixed(0)} Hz)`,
     title: r.pilot_offset || "" })));
   sel.addEventListener("change", () => { S.record = +sel.value; requestAssess(); });
   for (const m of S.info.optimise_methods) $("opt-method").append(el("option", { value: m, text: m }));
+  if (isFamily()) {   // CMA-ES and a compass search over the family's parameters
+    $("opt-budget").value = "300";
+    $("opt-method").disabled = true; $("opt-free").disabled = true;
+  }
   buildControls();
   refreshControls();
   $("mts-name").addEventListener("change", () => { S.mts.name = $("mts-name").value; commit(); });
