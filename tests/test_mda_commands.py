@@ -145,7 +145,7 @@ def test_ladder_of_a_family_spaces_rungs_on_the_unit_cube_path(tmp_path: Path) -
     to the optimum's within 2 % of a step, each inside 95 % of every limit, each on the
     straight unit-cube segment between the two ends; CWA-only options are refused."""
     path = tmp_path / "rec.csv"
-    _rigid_body_record(duration_s=3.0, rate_hz=25.0).save(path)
+    _rigid_body_record(duration_s=2.0, rate_hz=25.0).save(path)
     rec = load_record(path)
     best = load_drive("heliflight-r-optimal")
     hi = best.bounds()[1]
