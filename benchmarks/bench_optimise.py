@@ -3,7 +3,9 @@
 For each number of records k (default 1, 2, 3, 6) it times
 ``cuetune.optimise.optimise(records[:k], 'heliflight-r-baseline', 'heliflight-r', budget, seed=0)``
 and prints the optimisation time, the evaluations per second (an evaluation is one candidate
-MTS scored on all k records) and the record-evaluations per second (candidate x record). The
+MTS scored on all k records) and the record-evaluations per second (candidate x record, those
+the loop ran: a candidate beyond the limits on one record is not run on the others,
+``pruned_share`` of the pairs; :meth:`cuetune.optimise.Problem.evaluate`). The
 references, measured in the same run on the same records and on a population-sized batch of
 random candidates:
 
@@ -56,6 +58,20 @@ def _records(paths: list[str] | None, count: int, cache: str | None) -> list:
     return out
 
 
+class _RecordEvalCounter:
+    """Count the candidate-record pairs through ``kernel.evaluate_records`` (the search's
+    only call of the loop) until ``K.evaluate_records = counter.real`` restores it."""
+
+    def __init__(self, K) -> None:
+        self.real, self.rows = K.evaluate_records, 0
+
+        def counting(params, preps, *a, **kw):
+            self.rows += len(params) * len(preps)
+            return self.real(params, preps, *a, **kw)
+
+        K.evaluate_records = counting
+
+
 def _rate(fn, n_evals: int, repeat: int = 3) -> float:
     """Record-evaluations per second of ``fn`` (best of ``repeat``)."""
     best = float("inf")
@@ -101,10 +117,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
     rows = []
     for k in counts:
         sub = recs[:k]
+        run = _RecordEvalCounter(K)
         t0 = time.perf_counter()
         res = optimise(sub, base, plat, budget=args.budget, seed=0)
         opt_s = time.perf_counter() - t0
-        n_rec_evals = res.evaluations * k
+        K.evaluate_records = run.real
+        # the candidate-record pairs the compiled loop ran (a pruned candidate is not run on
+        # every record); the before/after assessments are not among them
+        n_rec_evals = run.rows
         samples = sum(p.n for p in preps[:k]) / k
         sub_preps = preps[:k]
         kern = _rate(lambda ps=sub_preps: [K.evaluate_batch(params, p, counts=False)
@@ -117,6 +137,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
             "evaluations": res.evaluations,
             "optimise_s": opt_s,
             "evals_per_s": res.evaluations / opt_s,
+            "record_evals_run": n_rec_evals,
+            "pruned_share": 1.0 - n_rec_evals / (res.evaluations * k),
             "record_evals_per_s": n_rec_evals / opt_s,
             "kernel_s": n_rec_evals / kern,
             "fused_s": n_rec_evals / fused,
