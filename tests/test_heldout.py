@@ -5,7 +5,7 @@ the campaign engine (a real Dask LocalCluster of 2 worker processes). The optimu
 is tuned until some limit is used to 95 % on that flight; on other flights of the same task its
 peaks fall elsewhere and it overruns. Tuned on 12 flights with the limit held on the worst of
 them, it does better on 20 held-out flights (seeds 100-119, not chosen after seeing them), but
-not well enough (measured: 15 of 20 inside, the stroke to 118 %): with 16 coefficients the
+not well enough (measured: 14 of 20 inside, the stroke to 118 %): with 16 coefficients the
 optimiser fits the training flights' peaks. Calibrated on 19 more flights it never saw (seeds
 40-58; cuetune.calibration scales its gains until each of them keeps 95 % of every limit), a new
 flight goes beyond 95 % with probability at most 1/20, and at least 95 % of the held-out
