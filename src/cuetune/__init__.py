@@ -17,7 +17,7 @@ Python entry points::
 """
 
 # first: the modules below read it (provenance, campaign hashes, reports)
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 from .assess import Assessment, assess  # noqa: E402
 from .errors import CuetuneError  # noqa: E402
