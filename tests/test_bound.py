@@ -10,6 +10,7 @@ import json
 import numpy as np
 import pytest
 from physics_util import PLATFORM
+from scipy import sparse
 from scipy.interpolate import BSpline
 from typer.testing import CliRunner
 
@@ -129,6 +130,91 @@ def test_linearised_stimulus_predicts_a_small_step() -> None:
         lin = h0 + eps * np.einsum("mij,mj->mi", jac, step)
         errs.append(np.max(np.abs(true - lin)))
     assert errs[1] < errs[0] / 50
+
+
+def _equality_point(prob, coef_free: np.ndarray) -> np.ndarray:
+    """The problem's variables with the correction ``coef_free`` and every other variable
+    (stimulus, filter states, errors) solved from the zero-cone rows, which determine them."""
+    from scipy.sparse.linalg import spsolve
+
+    n_eq = sum(m for kind, m in prob.cones if kind == "zero")
+    a_eq = prob.A.tocsr()[:n_eq]
+    nc = prob.layout["coef"].stop
+    x = np.zeros(prob.n_variables)
+    x[:nc] = coef_free
+    rest = spsolve(a_eq[:, nc:].tocsc(), prob.b[:n_eq] - a_eq[:, :nc] @ x[:nc])
+    x[nc:] = rest
+    return x
+
+
+def test_quadratic_subproblem_touches_the_vmpe_at_the_reference_and_lies_above() -> None:
+    """U's round subproblem (the quadratic majoriser): at the reference its value
+    ``(½xᵀPx + qᵀx + const) / κ`` is the VMPE the forward chain judges there (the
+    linearisation is exact at the reference); at perturbed corrections it is at least the
+    linearised VMPE, which is the judged VMPE to second order of the perturbation."""
+    from cuetune.ocp.problem import assemble, model_objective
+
+    rec = hover(wind_kt=30.0, duration_s=2.0, rate_hz=25.0)
+    prep = prepare_record(rec, PLATFORM)
+    base = mts_trajectory(BASE.to_params(), prep)
+    grid = Grid.build(prep.n, prep.dt, 1, "free")
+    ref = np.random.default_rng(5).normal(0.0, 1e-4, (6, grid.n_segments + 3))
+    jr = judge(grid.trajectory(ref, base), prep, PLATFORM)
+    idx = np.flatnonzero(np.isfinite(jr.nrmse) & (np.ptp(prep.perceived, axis=0) > 0))
+    from cuetune.metrics import exclusion_mask
+
+    idx = idx[~exclusion_mask(prep.perceived, prep.thresholds)[idx]]
+    at = jr.nrmse[idx]
+    prob = assemble(prep, PLATFORM, grid, ref, None, "vmpe", base=base, margin=0.05,
+                    majorise_at=at)
+    assert prob.cones[-1][0] == "nonneg" and not any(k == "soc" for k, _ in prob.cones)
+    kappa, const = prob.info["objective_scale"], prob.info["objective_constant"]
+
+    def value(x: np.ndarray) -> float:
+        return float(0.5 * x @ (prob.P @ x + sparse.triu(prob.P, 1).T @ x) + prob.q @ x
+                     + const) / kappa
+
+    x_ref = _equality_point(prob, ref.ravel())
+    vmpe_ref = 100.0 * np.mean(jr.nrmse[idx])
+    assert value(x_ref) == pytest.approx(vmpe_ref, rel=1e-8)
+    lin_ref = np.sum(model_objective(prob, x_ref, prep) * prob.scale)
+    assert lin_ref == pytest.approx(vmpe_ref, rel=1e-8)
+    rng = np.random.default_rng(6)
+    for eps in (1e-4, 1e-3):
+        dz = rng.normal(0.0, eps, ref.shape)
+        x = _equality_point(prob, (ref + dz).ravel())
+        lin = np.sum(model_objective(prob, x, prep) * prob.scale)
+        assert value(x) >= lin - 1e-12
+        assert value(x) > lin + 1e-9  # away from ‖e‖ = δ the bound is strict
+        jd = judge(grid.trajectory(ref + dz, base), prep, PLATFORM)
+        assert abs(lin - 100.0 * np.mean(jd.nrmse[idx])) < 0.05 * abs(lin - vmpe_ref) + 1e-9
+
+
+def test_quadratic_round_is_solved_again_after_a_failed_first_factorisation(monkeypatch) -> None:
+    """A quadratic subproblem that Clarabel ends with NumericalError at its first iterations
+    is solved again with its objective (and the gap asked) scaled, until one attempt is
+    not such a failure; the seconds of all attempts are counted."""
+    import cuetune.ocp.core as C
+    from cuetune.ocp.solve import Solution
+
+    calls = []
+
+    def fake_solve(prob, threads=0, tolerance=None, gap_abs=None, prescale=False):
+        calls.append((float(prob.q[0]), gap_abs))
+        fail = len(calls) < 3
+        return Solution(x=np.zeros(2), status="NumericalError" if fail else "Solved",
+                        objective=0.0, iterations=1 if fail else 9, seconds=1.5)
+
+    monkeypatch.setattr(C, "solve", fake_solve)
+    prob = C.ConicProblem(P=sparse.identity(2, format="csc"), q=np.array([2.0, 0.0]),
+                          A=sparse.csc_matrix((0, 2)), b=np.zeros(0), cones=[], layout={},
+                          axes=np.zeros(0, dtype=int), scale=np.zeros(0))
+    sol = C._solve_quadratic(prob, 0)
+    assert sol.status == "Solved" and sol.seconds == pytest.approx(4.5)
+    k0, k1 = C.RETRY_SCALES[:2]
+    assert [c[0] for c in calls] == pytest.approx([2.0, 2.0 * k0, 2.0 * k1])
+    assert [c[1] for c in calls] == pytest.approx([C.ROUND_GAP, C.ROUND_GAP * k0,
+                                                   C.ROUND_GAP * k1])
 
 
 def test_kernel_and_spline_trajectories_are_in_the_lower_bound_class() -> None:

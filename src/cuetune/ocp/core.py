@@ -42,6 +42,7 @@ Method of ``U`` (DESIGN.md §8: the problem as data, then the solver, then the f
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -64,7 +65,7 @@ from ..records import FlightRecord
 from ..tuning import MotionTuningSet, load_mts
 from .chain import Judgement, Trajectory, judge, mts_trajectory
 from .lower import LowerBound, lower_bound
-from .problem import ConicProblem, Grid, assemble, objective_weights
+from .problem import ConicProblem, Grid, assemble, model_objective, objective_weights
 from .solve import Solution, solve
 
 #: steps of the line search along the solver's correction (after the largest step inside
@@ -77,9 +78,27 @@ BISECTION_STEPS = 10
 STALL = 1e-3
 #: weight of the proximal term of each round (:func:`cuetune.ocp.problem.assemble`)
 PROXIMAL = 1e-3
-#: duality gap (absolute and relative) of each round's solve: the re-simulated value is what
-#: counts, so the rounds need not wait for Clarabel's default 1e-8
+#: duality gap (absolute and relative) of each round's solve of the cone subproblem: the
+#: re-simulated value is what counts, so the rounds need not wait for Clarabel's default 1e-8
 ROUND_TOLERANCE = 1e-6
+#: the subproblem of each round (:func:`optimum`): ``"quadratic"``, the quadratic majoriser
+#: of the objective touching it at the reference (a QP), or ``"cone"``, the objective itself
+#: (second-order cones)
+SUBPROBLEM = "quadratic"
+#: absolute duality gap of each round's quadratic subproblem, as a fraction of the objective
+#: at the reference (the majoriser's value there)
+ROUND_GAP = 1e-4
+#: scale the rows and columns of each round's quadratic subproblem before Clarabel does
+#: (:func:`cuetune.ocp.solve._prescale`)
+PRESCALE = False
+#: a quadratic subproblem that ends with ``NumericalError`` after at most this many
+#: iterations failed at its first factorisation and is solved again with its objective
+#: scaled by each of :data:`RETRY_SCALES` in turn (:func:`_solve_quadratic`)
+FIRST_FAILURE = 2
+RETRY_SCALES = (0.1, 10.0, 0.01)
+#: each axis's objective term where the majoriser touches is at least this fraction of the
+#: largest (an axis copied perfectly at the reference would otherwise get an infinite weight)
+MAJORISE_FLOOR = 1e-3
 #: a DOF whose every envelope limit is below this (m, m/s, m/s²; rad, rad/s, rad/s²) is
 #: locked: the correction leaves it as the start has it, as the solver's feasibility
 #: tolerance (about 1e-8) is not below such limits
@@ -297,6 +316,61 @@ def _model_vmpe(problem: ConicProblem, sol: Solution, prep: K.Prepared) -> float
     return float(np.mean(vals) * 100.0) if vals else float("nan")
 
 
+def _majorise_at(j: Judgement, idx: np.ndarray, objective: str) -> np.ndarray:
+    """Each objective axis's term (NRMSE or RMSE) of the reference's judgement, the point
+    where the round's quadratic majoriser touches the objective, floored at
+    :data:`MAJORISE_FLOOR` of the largest (and 1e-12)."""
+    terms = np.asarray(j.nrmse[idx] if objective == "vmpe" else j.rmse[idx], dtype=float)
+    terms = np.where(np.isfinite(terms), terms, 0.0)
+    return np.maximum(terms, max(MAJORISE_FLOOR * float(np.max(terms, initial=0.0)), 1e-12))
+
+
+def _solve_quadratic(prob: ConicProblem, threads: int) -> Solution:
+    """Solve a round's quadratic subproblem to the absolute gap :data:`ROUND_GAP` (its
+    objective is 1 at the reference, :func:`cuetune.ocp.problem.majoriser_rows`).
+
+    Clarabel's first factorisation of these problems fails now and then (status
+    ``NumericalError`` after at most :data:`FIRST_FAILURE` iterations, no step), the more
+    so the larger the objective's Hessian, and whether it does changes with the objective's
+    scale by a factor of ten either way: the solve is then repeated with the objective
+    scaled by each of :data:`RETRY_SCALES` in turn (the same minimiser; the gap scaled
+    alike). The solution of the last attempt is returned.
+    """
+    sol = solve(prob, threads=threads, tolerance=1e-12, gap_abs=ROUND_GAP, prescale=PRESCALE)
+    seconds = sol.seconds
+    for k in RETRY_SCALES:
+        if sol.status != "NumericalError" or sol.iterations > FIRST_FAILURE:
+            break
+        scaled = dataclasses.replace(prob, P=prob.P * k, q=prob.q * k)
+        sol = solve(scaled, threads=threads, tolerance=1e-12, gap_abs=ROUND_GAP * k,
+                    prescale=PRESCALE)
+        seconds += sol.seconds
+    return dataclasses.replace(sol, seconds=seconds)
+
+
+def _solve_round(prep: K.Prepared, platform: Platform, search: _Search, ref: np.ndarray,
+                 ref_j: Judgement, es: np.ndarray, lm: np.ndarray, margin: float,
+                 subproblem: str, threads: int) -> tuple[ConicProblem, Solution, float, float]:
+    """Assemble and solve one round's subproblem about ``ref`` (judged ``ref_j``).
+
+    Returns the problem, the solution, the linearised model's objective at the solution
+    (the "solver's value") and the seconds spent assembling.
+    """
+    t0 = time.perf_counter()
+    at = (_majorise_at(ref_j, search.idx, search.objective) if subproblem == "quadratic"
+          else None)
+    prob = assemble(prep, platform, search.grid, ref, search.axes, search.objective, es, lm,
+                    base=search.base, margin=margin, proximal=PROXIMAL, majorise_at=at)
+    t_asm = time.perf_counter() - t0
+    if at is None:
+        sol = solve(prob, threads=threads, tolerance=ROUND_TOLERANCE)
+    else:
+        sol = _solve_quadratic(prob, threads)
+    model = (float(np.sum(model_objective(prob, sol.x, prep) * search.scale))
+             if sol.x.size == prob.n_variables and np.all(np.isfinite(sol.x)) else math.nan)
+    return prob, sol, model, t_asm
+
+
 def _tighten(j: Judgement, traj: Trajectory, platform: Platform, keep: float,
              env_scale: np.ndarray, leg_margin: np.ndarray, slack: float = 2e-3) -> bool:
     """Tighten, in place, every limit (at ``keep`` of itself) the true chain found exceeded.
@@ -432,12 +506,14 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
             axes: Sequence[str] | None = None, objective: str = "vmpe",
             margin: float = DEFAULT_MARGIN, knot_every: int = 1, ends: str = "free",
             max_rounds: int = 4, rtol: float = 5e-3, stall: float = STALL, threads: int = 0,
-            progress: Callable[[int, Round], None] | None = None
+            progress: Callable[[int, Round], None] | None = None,
+            subproblem: str = SUBPROBLEM
             ) -> tuple[_Optimum | None, list[Round], list[str], dict[str, int], Trajectory, float]:
     """``U``'s rounds from the trajectory ``base`` (see the module docstring).
 
     ``stall``: the rounds stop when the further gain the last two rounds' contraction
     predicts is at most this fraction of the gain so far (:func:`_contraction_stop`; 0: never).
+    ``subproblem``: ``"quadratic"`` or ``"cone"`` (:data:`SUBPROBLEM`).
 
     Returns the best (``None`` if neither ``base`` nor any step is inside the limits at the
     margin), the rounds, notes, the problem size, the trajectory of the best and the value of
@@ -456,17 +532,14 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
     size: dict[str, int] = {}
     env_scale, leg_margin = np.ones((6, 3)), np.zeros(6)
     tightened, relax = False, False
-    ref = grid.zero()
+    ref, ref_j = grid.zero(), j0
     for r in range(max_rounds):
         relax = relax or (tightened and r == max_rounds - 1)
         es, lm = (np.ones((6, 3)), np.zeros(6)) if relax else (env_scale, leg_margin)
-        t0 = time.perf_counter()
-        prob = assemble(prep, platform, grid, ref, search.axes, objective, es, lm,
-                        base=search.base, margin=margin, proximal=PROXIMAL)
-        t_asm = time.perf_counter() - t0
+        prob, sol, model, t_asm = _solve_round(prep, platform, search, ref, ref_j, es, lm,
+                                               margin, subproblem, threads)
         size = {"variables": prob.n_variables, "rows": prob.n_rows,
                 "nonzeros": int(prob.A.nnz)}
-        sol = solve(prob, threads=threads, tolerance=ROUND_TOLERANCE)
         if not np.all(np.isfinite(sol.x)) or sol.x.size != prob.n_variables:
             notes.append(f"round {r + 1}: the solver stopped with status {sol.status} and no "
                          "usable point")
@@ -478,10 +551,10 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
         coef[locked] = ref[locked]
         before = best.value if best else float("nan")
         taken, v_full, j_full, new = _line_search(
-            search, ref, coef, best, (sol.objective, _model_vmpe(prob, sol, prep)))
+            search, ref, coef, best, (model, _model_vmpe(prob, sol, prep)))
         best = new or best
         gains.append(before - best.value if new and np.isfinite(before) else 0.0)
-        rd = Round(solver_status=sol.status, solver_objective=sol.objective,
+        rd = Round(solver_status=sol.status, solver_objective=model,
                    solver_iterations=sol.iterations, solver_seconds=sol.seconds,
                    assemble_seconds=t_asm, full_step_objective=v_full,
                    full_step_worst_limit_use=j_full.worst_use, step_taken=taken,
@@ -492,8 +565,7 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
             progress(r, rd)
         if relax:
             break
-        converged = taken == 1.0 and abs(sol.objective - v_full) <= rtol * max(abs(v_full),
-                                                                               1e-12)
+        converged = taken == 1.0 and abs(model - v_full) <= rtol * max(abs(v_full), 1e-12)
         converged |= best is not None and _contraction_stop(gains, v0 - best.value, stall)
         stalled = taken == 0.0 and search.inside(j_full)
         if not search.inside(j_full):
@@ -504,7 +576,7 @@ def optimum(prep: K.Prepared, platform: Platform, base: Trajectory, *,
                 break
             relax = True  # one last round with the limits back at the margin
         if best is not None:
-            ref = best.coef
+            ref, ref_j = best.coef, best.judgement
     traj = grid.trajectory(best.coef, search.base) if best else search.base
     return best, rounds, notes, size, traj, v0
 
@@ -540,6 +612,7 @@ def bound(
     thresholds: Thresholds | None = None,
     threads: int = 0,
     progress: Callable[[int, Round], None] | None = None,
+    subproblem: str = SUBPROBLEM,
 ) -> BoundResult:
     """The achievable optimum ``U`` and the certified lower bound ``L`` of a record.
 
@@ -572,6 +645,9 @@ def bound(
     thresholds : perception thresholds (only carried to the preparation)
     threads : threads of the solver's factorisation (0: its default)
     progress : ``progress(round_index, Round)`` after each round of ``U``
+    subproblem : each round's subproblem, ``"quadratic"`` (the quadratic majoriser of the
+        objective touching it at the reference, default) or ``"cone"`` (the objective itself,
+        second-order cones; slower), :data:`SUBPROBLEM`
 
     Returns
     -------
@@ -579,7 +655,7 @@ def bound(
     """
     t_start = time.perf_counter()
     platform = platform if isinstance(platform, Platform) else load_platform(platform)
-    _check_options(record, max_rounds, margin, ends)
+    _check_options(record, max_rounds, margin, ends, subproblem)
     prep = prepare_record(record, platform, thresholds)
     idx, _, scale = objective_weights(prep, axes, objective)
     axes_used = tuple(AXES[i] for i in idx)
@@ -597,7 +673,7 @@ def bound(
         best, rounds, u_notes, size, traj, start_value = optimum(
             prep, platform, pick[1], axes=axes_used, objective=objective, margin=margin,
             knot_every=knot_every, ends=ends, max_rounds=max_rounds, rtol=rtol,
-            stall=stall, threads=threads, progress=progress)
+            stall=stall, threads=threads, progress=progress, subproblem=subproblem)
         notes += u_notes
     t_u = time.perf_counter() - t_u
     low = lower_bound(prep, axes_used, objective, threads=threads) if compute_lower else None
@@ -619,12 +695,15 @@ def bound(
     return result
 
 
-def _check_options(record: FlightRecord, max_rounds: int, margin: float, ends: str) -> None:
+def _check_options(record: FlightRecord, max_rounds: int, margin: float, ends: str,
+                   subproblem: str = SUBPROBLEM) -> None:
     """Refuse options :func:`bound` cannot honour, naming the option and its range."""
     if max_rounds < 1:
         raise CuetuneError("max_rounds must be at least 1")
     if not (0.0 <= margin < 1.0):
         raise CuetuneError(f"margin {margin} must be in [0, 1) (a fraction of each limit)")
+    if subproblem not in ("quadratic", "cone"):
+        raise CuetuneError(f"unknown subproblem {subproblem!r}; use quadratic or cone")
     if ends not in ("free", "rest", "neutral"):
         raise CuetuneError(f"unknown end condition {ends!r}; use free, rest or neutral")
     if record.n < 3:

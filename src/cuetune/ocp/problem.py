@@ -379,16 +379,55 @@ def objective_cones(rows: Rows, prep: K.Prepared, idx: np.ndarray, w_err: np.nda
         rows.cones.append(("soc", n_chunk + 1))
 
 
-def _layout(n_coef: int, n_axes: int, n: int) -> tuple[dict[str, slice], int]:
-    """Variable blocks of :func:`assemble` (module docstring) and their total size."""
+def _layout(n_coef: int, n_axes: int, n: int, cones: bool = True
+            ) -> tuple[dict[str, slice], int]:
+    """Variable blocks of :func:`assemble` (module docstring) and their total size; without
+    ``cones`` (the quadratic subproblem) the ``t`` and ``tau`` blocks are empty and the
+    ``err`` block holds the weighted error of each axis at every sample."""
     o_stim = n_coef
     o_state = o_stim + n_axes * n
     o_t = o_state + 2 * n_axes * n
-    o_tau = o_t + n_axes
-    n_var = o_tau + n_axes * len(chunks_of(n))
+    o_tau = o_t + (n_axes if cones else 0)
+    o_err = o_tau + (n_axes * len(chunks_of(n)) if cones else 0)
+    n_var = o_err + (0 if cones else n_axes * n)
     return ({"coef": slice(0, n_coef), "stim": slice(o_stim, o_state),
-             "state": slice(o_state, o_t), "t": slice(o_t, o_tau), "tau": slice(o_tau, n_var)},
-            n_var)
+             "state": slice(o_state, o_t), "t": slice(o_t, o_tau), "tau": slice(o_tau, o_err),
+             "err": slice(o_err, n_var)}, n_var)
+
+
+def majoriser_rows(rows: Rows, prep: K.Prepared, idx: np.ndarray, w_err: np.ndarray,
+                   w_obj: np.ndarray, at: np.ndarray, o_u: Sequence[int], o_s0: Sequence[int],
+                   o_err: int) -> tuple[np.ndarray, float, float]:
+    """Zero-cone rows ``ε_a = w_a (y_a − p_a) / δ_a`` and the quadratic that majorises the
+    objective ``Σ_a s_a ‖e_a‖`` (``e_a = w_a (y_a − p_a)``) and touches it at ``at``.
+
+    For every ``δ > 0`` and every ``e``, ``‖e‖ ≤ ‖e‖² / (2δ) + δ / 2`` (the arithmetic-geometric
+    mean inequality), with equality at ``‖e‖ = δ``. With ``δ_a`` = ``at[a]``, the axis's
+    objective term (NRMSE or RMSE) at the reference, the majoriser is
+    ``Σ_a s_a δ_a ‖ε_a‖² / 2 + Σ_a s_a δ_a / 2``. The error is a variable, relative to the
+    reference's (``‖ε_a‖ = 1`` there), and the quadratic is divided by its value at the
+    reference, ``v = Σ_a s_a δ_a``, so that every round's subproblem has the same scale
+    whatever the reference's error (with the weights ``s_a / δ_a`` of ``e`` itself, 1e4 and
+    more near the optimum, Clarabel failed at its first iteration).
+
+    Returns
+    -------
+    diagonal of ``P`` over the ``err`` block (``(n_axes · N,)``, already divided by ``v``),
+    the constant (``½``, divided by ``v``) and ``v``
+    """
+    n = prep.n
+    eye = sparse.identity(n, format="csr")
+    diag = np.empty(idx.size * n)
+    v = float(np.sum(w_obj * at))
+    for a_i, j in enumerate(idx):
+        c0, c1, d = perception_block(prep, j)[6:9]
+        w = w_err[a_i] / at[a_i]
+        rows.add([(o_err + a_i * n, eye), (o_s0[a_i], -w * c0 * eye),
+                  (o_s0[a_i] + n, -w * c1 * eye), (o_u[a_i], -w * d * eye)], n,
+                 -w * prep.perceived[:, j])
+        diag[a_i * n:(a_i + 1) * n] = w_obj[a_i] * at[a_i] / v
+    rows.cones.append(("zero", idx.size * n))
+    return diag, 0.5, v
 
 
 def _stimulus_rows(rows: Rows, prep: K.Prepared, grid: Grid, reference: np.ndarray,
@@ -488,7 +527,8 @@ def assemble(prep: K.Prepared, platform: Platform, grid: Grid, reference: np.nda
              axes: Sequence[str] | None = None, objective: str = "vmpe",
              env_scale: np.ndarray | None = None,
              leg_margin_m: np.ndarray | None = None, base: Trajectory | None = None,
-             margin: float = 0.0, proximal: float = 0.0) -> ConicProblem:
+             margin: float = 0.0, proximal: float = 0.0,
+             majorise_at: np.ndarray | None = None) -> ConicProblem:
     """Build the conic problem linearised about ``base + spline(reference)``.
 
     Parameters
@@ -507,13 +547,19 @@ def assemble(prep: K.Prepared, platform: Platform, grid: Grid, reference: np.nda
     proximal : weight ``ρ`` of ``½ (ρ/N) ‖S₂ (z − z_ref)‖²``, the mean square change of the
         correction's acceleration at the samples (objective units per (m/s²)² or
         (rad/s²)²; 0: none), see :func:`_proximal`
+    majorise_at : (n_axes,) array or None
+        None: the objective is the VMPE (or mean RMSE) itself, a sum of second-order cones.
+        Otherwise each axis's objective term (NRMSE or RMSE, > 0) at the reference: the
+        objective is the quadratic :func:`majoriser` touching the VMPE there, a QP (no cones,
+        no ``t``/``tau`` variables; ``info["objective_constant"]`` its constant)
     """
     n = prep.n
     env_scale = np.ones((6, 3)) if env_scale is None else np.asarray(env_scale, dtype=float)
     leg_margin = np.zeros(6) if leg_margin_m is None else np.asarray(leg_margin_m, dtype=float)
     idx, w_err, w_obj = objective_weights(prep, axes, objective)
     na = idx.size
-    layout, n_var = _layout(6 * grid.n_free, na, n)
+    cones = majorise_at is None
+    layout, n_var = _layout(6 * grid.n_free, na, n, cones)
     o_stim, o_state = layout["stim"].start, layout["state"].start
     keep = 1.0 - float(margin)
     s_free = [(m @ grid.ends).tocsr() for m in grid.samples]
@@ -525,14 +571,50 @@ def assemble(prep: K.Prepared, platform: Platform, grid: Grid, reference: np.nda
     for a_i, j in enumerate(idx):
         filter_rows(rows, perception_block(prep, j), o_u[a_i], o_s0[a_i], ops)
     rows.cones.append(("zero", 2 * na * n))
+    if not cones:
+        at = np.asarray(majorise_at, dtype=float)
+        if at.shape != (na,) or not np.all(at > 0):
+            raise CuetuneError(f"majorise_at needs {na} positive values (one per objective "
+                               f"axis), got {at}")
+        p_err, const, v_ref = majoriser_rows(rows, prep, idx, w_err, w_obj, at, o_u, o_s0,
+                                      layout["err"].start)
     n_nonneg = _envelope_rows(rows, prep, grid, base, env_scale, keep)
     n_nonneg += _stroke_rows(rows, platform, grid, reference, base, leg_margin, keep)
     rows.cones.append(("nonneg", n_nonneg))
-    objective_cones(rows, prep, idx, w_err, o_u, o_s0, layout["t"].start, layout["tau"].start)
+    info = {"samples": n, "segments": grid.n_segments, "knot_interval_s": grid.h,
+            "axes": [AXES[i] for i in idx], "objective": objective,
+            "error_weights": w_err, "subproblem": "cone" if cones else "quadratic"}
+    if cones:
+        objective_cones(rows, prep, idx, w_err, o_u, o_s0, layout["t"].start,
+                        layout["tau"].start)
     A, b = rows.matrix()
     P, q = _proximal(grid, reference, s_free, proximal, n, n_var)
-    q[layout["t"]] = w_obj
+    if cones:
+        q[layout["t"]] = w_obj
+    else:
+        d = np.zeros(n_var)
+        d[layout["err"]] = p_err
+        kappa = 1.0 / v_ref  # the proximal term too: the same minimiser (majoriser_rows)
+        P = sparse.csc_matrix(P * kappa + sparse.diags(d))
+        q = q * kappa
+        info["objective_constant"] = const
+        info["objective_scale"] = kappa
     return ConicProblem(P=P, q=q, A=A, b=b, cones=rows.cones, layout=layout, axes=idx,
-                        scale=w_obj,
-                        info={"samples": n, "segments": grid.n_segments, "knot_interval_s":
-                              grid.h, "axes": [AXES[i] for i in idx], "objective": objective})
+                        scale=w_obj, info=info)
+
+
+def model_objective(problem: ConicProblem, x: np.ndarray, prep: K.Prepared) -> np.ndarray:
+    """Each objective axis's term (NRMSE or RMSE, :func:`objective_weights`) of the
+    linearised model at the solution ``x``: ``w_a ‖y_a − p_a‖`` (``(n_axes,)``)."""
+    n = prep.n
+    o_stim, o_state = problem.layout["stim"].start, problem.layout["state"].start
+    w_err = problem.info["error_weights"]
+    out = np.empty(problem.axes.size)
+    for a_i, j in enumerate(problem.axes):
+        c0, c1, d = perception_block(prep, j)[6:9]
+        s0 = x[o_state + 2 * a_i * n:o_state + (2 * a_i + 1) * n]
+        s1 = x[o_state + (2 * a_i + 1) * n:o_state + (2 * a_i + 2) * n]
+        u = x[o_stim + a_i * n:o_stim + (a_i + 1) * n]
+        out[a_i] = w_err[a_i] * np.linalg.norm(c0 * s0 + c1 * s1 + d * u
+                                               - prep.perceived[:, j])
+    return out

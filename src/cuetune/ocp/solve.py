@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from scipy import sparse
 
 from ..errors import CuetuneError
 from .problem import ConicProblem
@@ -50,8 +52,47 @@ def _cones(problem: ConicProblem) -> list:
     return [make[kind](rows) for kind, rows in problem.cones]
 
 
+#: passes of :func:`_prescale`
+PRESCALE_PASSES = 10
+#: entries of a row of ``A`` below this fraction of the row's largest are dropped by
+#: :func:`_prescale` (products of finite differences and spline weights that are zero but
+#: for rounding, down to 1e-49)
+PRUNE_BELOW = 1e-12
+
+
+def _prescale(problem: ConicProblem) -> tuple[Any, np.ndarray, Any, np.ndarray, np.ndarray]:
+    """Row and column scaling (Ruiz: each pass divides every row and column of ``A`` (and
+    column of ``P``) by the square root of its largest entry) of a problem without
+    second-order cones, whose rows may each be scaled by any positive factor.
+
+    Returns ``P, q, A, b`` of the scaled problem in ``x'`` and the column scales ``D``:
+    ``x = D x'``, the same objective values. Clarabel's own equilibration bounds each scale
+    to [1e-4, 1e4]; the accelerations of a spline with a knot every 10 ms enter with 1e4
+    and more, positions with 1.
+    """
+    A = sparse.csr_matrix(problem.A, copy=True)
+    rmax = np.repeat(abs(A).max(axis=1).toarray().ravel(), np.diff(A.indptr))
+    A.data[np.abs(A.data) < PRUNE_BELOW * rmax] = 0.0
+    A.eliminate_zeros()
+    A = A.tocsc()
+    b, q = problem.b.copy(), problem.q.copy()
+    P = sparse.csc_matrix(problem.P + sparse.triu(problem.P, k=1).T)
+    d = np.ones(A.shape[1])
+    for _ in range(PRESCALE_PASSES):
+        rn = np.sqrt(abs(A).max(axis=1).toarray().ravel())
+        cn = np.sqrt(np.maximum(abs(A).max(axis=0).toarray().ravel(),
+                                abs(P).max(axis=0).toarray().ravel()))
+        rn[rn == 0] = 1.0
+        cn[cn == 0] = 1.0
+        A = sparse.csc_matrix(sparse.diags(1 / rn) @ A @ sparse.diags(1 / cn))
+        P = sparse.csc_matrix(sparse.diags(1 / cn) @ P @ sparse.diags(1 / cn))
+        b, q, d = b / rn, q / cn, d / cn
+    return sparse.triu(P, format="csc"), q, A, b, d
+
+
 def solve(problem: ConicProblem, max_iter: int = 200, threads: int = 0,
-          verbose: bool = False, tolerance: float | None = None) -> Solution:
+          verbose: bool = False, tolerance: float | None = None,
+          gap_abs: float | None = None, prescale: bool = False) -> Solution:
     """Solve ``problem`` with Clarabel.
 
     Parameters
@@ -60,6 +101,10 @@ def solve(problem: ConicProblem, max_iter: int = 200, threads: int = 0,
     threads : threads of the sparse factorisation (0: Clarabel's default)
     verbose : print Clarabel's iteration log
     tolerance : relative and absolute duality gap to stop at (default Clarabel's, 1e-8)
+    gap_abs : absolute duality gap to stop at, in the objective's unit (overrides
+        ``tolerance`` for the absolute gap)
+    prescale : scale rows and columns first (:func:`_prescale`; a problem without
+        second-order cones only); the dual values returned are then of the scaled problem
 
     Raises
     ------
@@ -81,12 +126,20 @@ def solve(problem: ConicProblem, max_iter: int = 200, threads: int = 0,
     if tolerance is not None:
         settings.tol_gap_rel = tolerance
         settings.tol_gap_abs = tolerance
+    if gap_abs is not None:
+        settings.tol_gap_abs = gap_abs
     t0 = time.perf_counter()
-    solver = clarabel.DefaultSolver(problem.P, problem.q, problem.A, problem.b,
-                                    _cones(problem), settings)
+    if prescale:
+        if any(kind == "soc" for kind, _ in problem.cones):
+            raise CuetuneError("prescale scales rows one by one: not for second-order cones")
+        P, q, A, b, d = _prescale(problem)
+    else:
+        P, q, A, b, d = problem.P, problem.q, problem.A, problem.b, None
+    solver = clarabel.DefaultSolver(P, q, A, b, _cones(problem), settings)
     sol = solver.solve()
     seconds = time.perf_counter() - t0
-    return Solution(x=np.asarray(sol.x, dtype=float), status=str(sol.status),
+    x = np.asarray(sol.x, dtype=float)
+    return Solution(x=x if d is None else d * x, status=str(sol.status),
                     objective=float(sol.obj_val), iterations=int(sol.iterations),
                     seconds=seconds, dual_objective=float(sol.obj_val_dual),
                     primal_residual=float(sol.r_prim), dual_residual=float(sol.r_dual))
