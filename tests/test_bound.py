@@ -192,15 +192,17 @@ def test_quadratic_subproblem_touches_the_vmpe_at_the_reference_and_lies_above()
 
 def test_quadratic_round_is_solved_again_after_a_failed_first_factorisation(monkeypatch) -> None:
     """A quadratic subproblem that Clarabel ends with NumericalError at its first iterations
-    is solved again with its objective (and the gap asked) scaled, until one attempt is
-    not such a failure; the seconds of all attempts are counted."""
+    is solved again with the next attempt's scaling (prescaled or Clarabel's equilibration,
+    the objective and the gap asked scaled alike), until one attempt is not such a failure;
+    the seconds of all attempts are counted."""
     import cuetune.ocp.core as C
     from cuetune.ocp.solve import Solution
 
     calls = []
 
-    def fake_solve(prob, threads=0, tolerance=None, gap_abs=None, prescale=False):
-        calls.append((float(prob.q[0]), gap_abs))
+    def fake_solve(prob, threads=0, tolerance=None, gap_abs=None, prescale=False,
+                   equilibrate=True):
+        calls.append((float(prob.q[0]), gap_abs, prescale, equilibrate))
         fail = len(calls) < 3
         return Solution(x=np.zeros(2), status="NumericalError" if fail else "Solved",
                         objective=0.0, iterations=1 if fail else 9, seconds=1.5)
@@ -211,10 +213,10 @@ def test_quadratic_round_is_solved_again_after_a_failed_first_factorisation(monk
                           axes=np.zeros(0, dtype=int), scale=np.zeros(0))
     sol = C._solve_quadratic(prob, 0)
     assert sol.status == "Solved" and sol.seconds == pytest.approx(4.5)
-    k0, k1 = C.RETRY_SCALES[:2]
-    assert [c[0] for c in calls] == pytest.approx([2.0, 2.0 * k0, 2.0 * k1])
-    assert [c[1] for c in calls] == pytest.approx([C.ROUND_GAP, C.ROUND_GAP * k0,
-                                                   C.ROUND_GAP * k1])
+    ks = [k for _, _, k in C.ATTEMPTS]
+    assert [c[0] for c in calls] == pytest.approx([2.0 * k for k in ks])
+    assert [c[1] for c in calls] == pytest.approx([C.ROUND_GAP * k for k in ks])
+    assert [c[2:] for c in calls] == [a[:2] for a in C.ATTEMPTS]
 
 
 def test_kernel_and_spline_trajectories_are_in_the_lower_bound_class() -> None:

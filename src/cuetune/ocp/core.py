@@ -88,14 +88,12 @@ SUBPROBLEM = "quadratic"
 #: absolute duality gap of each round's quadratic subproblem, as a fraction of the objective
 #: at the reference (the majoriser's value there)
 ROUND_GAP = 1e-4
-#: scale the rows and columns of each round's quadratic subproblem before Clarabel does
-#: (:func:`cuetune.ocp.solve._prescale`)
-PRESCALE = False
 #: a quadratic subproblem that ends with ``NumericalError`` after at most this many
-#: iterations failed at its first factorisation and is solved again with its objective
-#: scaled by each of :data:`RETRY_SCALES` in turn (:func:`_solve_quadratic`)
+#: iterations failed at its first factorisation and is solved again, the next of
+#: :data:`ATTEMPTS` (:func:`_solve_quadratic`)
 FIRST_FAILURE = 2
-RETRY_SCALES = (0.1, 10.0, 0.01)
+#: (prescale, Clarabel's equilibration, objective scale) of each attempt in turn
+ATTEMPTS = ((True, False, 1.0), (False, True, 1.0), (True, False, 0.1))
 #: each axis's objective term where the majoriser touches is at least this fraction of the
 #: largest (an axis copied perfectly at the reference would otherwise get an infinite weight)
 MAJORISE_FLOOR = 1e-3
@@ -329,22 +327,23 @@ def _solve_quadratic(prob: ConicProblem, threads: int) -> Solution:
     """Solve a round's quadratic subproblem to the absolute gap :data:`ROUND_GAP` (its
     objective is 1 at the reference, :func:`cuetune.ocp.problem.majoriser_rows`).
 
-    Clarabel's first factorisation of these problems fails now and then (status
-    ``NumericalError`` after at most :data:`FIRST_FAILURE` iterations, no step), the more
-    so the larger the objective's Hessian, and whether it does changes with the objective's
-    scale by a factor of ten either way: the solve is then repeated with the objective
-    scaled by each of :data:`RETRY_SCALES` in turn (the same minimiser; the gap scaled
-    alike). The solution of the last attempt is returned.
+    Scaled first by :func:`cuetune.ocp.solve._prescale` (rows and columns to unit size,
+    unbounded) with Clarabel's own equilibration off: with Clarabel's equilibration alone
+    (its scales bounded to [1e-4, 1e4]) the first factorisation failed now and then
+    (status ``NumericalError`` after one iteration, no step; 3 of 5 rounds of a 20 s hover,
+    none with the prescaling). Should an attempt still fail so, the next of
+    :data:`ATTEMPTS` is tried (Clarabel's equilibration; then the objective scaled by 0.1,
+    the gap alike: the same minimiser). The solution of the last attempt is returned, its
+    seconds those of all.
     """
-    sol = solve(prob, threads=threads, tolerance=1e-12, gap_abs=ROUND_GAP, prescale=PRESCALE)
-    seconds = sol.seconds
-    for k in RETRY_SCALES:
+    sol, seconds = None, 0.0
+    for pre, equilibrate, k in ATTEMPTS:
+        scaled = prob if k == 1.0 else dataclasses.replace(prob, P=prob.P * k, q=prob.q * k)
+        sol = solve(scaled, threads=threads, tolerance=1e-12, gap_abs=ROUND_GAP * k,
+                    prescale=pre, equilibrate=equilibrate)
+        seconds += sol.seconds
         if sol.status != "NumericalError" or sol.iterations > FIRST_FAILURE:
             break
-        scaled = dataclasses.replace(prob, P=prob.P * k, q=prob.q * k)
-        sol = solve(scaled, threads=threads, tolerance=1e-12, gap_abs=ROUND_GAP * k,
-                    prescale=PRESCALE)
-        seconds += sol.seconds
     return dataclasses.replace(sol, seconds=seconds)
 
 

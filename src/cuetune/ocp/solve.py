@@ -92,7 +92,8 @@ def _prescale(problem: ConicProblem) -> tuple[Any, np.ndarray, Any, np.ndarray, 
 
 def solve(problem: ConicProblem, max_iter: int = 200, threads: int = 0,
           verbose: bool = False, tolerance: float | None = None,
-          gap_abs: float | None = None, prescale: bool = False) -> Solution:
+          gap_abs: float | None = None, prescale: bool = False,
+          equilibrate: bool = True) -> Solution:
     """Solve ``problem`` with Clarabel.
 
     Parameters
@@ -105,6 +106,7 @@ def solve(problem: ConicProblem, max_iter: int = 200, threads: int = 0,
         ``tolerance`` for the absolute gap)
     prescale : scale rows and columns first (:func:`_prescale`; a problem without
         second-order cones only); the dual values returned are then of the scaled problem
+    equilibrate : Clarabel's own equilibration (its scales bounded to [1e-4, 1e4])
 
     Raises
     ------
@@ -118,6 +120,7 @@ def solve(problem: ConicProblem, max_iter: int = 200, threads: int = 0,
     settings = clarabel.DefaultSettings()
     settings.verbose = verbose
     settings.max_iter = max_iter
+    settings.equilibrate_enable = equilibrate
     # qdldl (single-threaded LDLᵀ): on these banded problems it was faster than faer, the
     # default of clarabel 0.11, whose 2-thread factorisation took seconds per iteration
     settings.direct_solve_method = "qdldl"
