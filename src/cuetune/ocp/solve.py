@@ -60,6 +60,15 @@ PRESCALE_PASSES = 10
 PRUNE_BELOW = 1e-12
 
 
+def _segment_max(values: np.ndarray, indptr: np.ndarray) -> np.ndarray:
+    """Largest of ``values`` in each segment ``indptr[i]:indptr[i+1]`` (0 when empty)."""
+    out = np.zeros(indptr.size - 1)
+    nonempty = np.flatnonzero(np.diff(indptr) > 0)
+    if nonempty.size:
+        out[nonempty] = np.maximum.reduceat(values, indptr[nonempty])
+    return out
+
+
 def _prescale(problem: ConicProblem) -> tuple[Any, np.ndarray, Any, np.ndarray, np.ndarray]:
     """Row and column scaling (Ruiz: each pass divides every row and column of ``A`` (and
     column of ``P``) by the square root of its largest entry) of a problem without
@@ -68,26 +77,37 @@ def _prescale(problem: ConicProblem) -> tuple[Any, np.ndarray, Any, np.ndarray, 
     Returns ``P, q, A, b`` of the scaled problem in ``x'`` and the column scales ``D``:
     ``x = D x'``, the same objective values. Clarabel's own equilibration bounds each scale
     to [1e-4, 1e4]; the accelerations of a spline with a knot every 10 ms enter with 1e4
-    and more, positions with 1.
+    and more, positions with 1. Entries below :data:`PRUNE_BELOW` of their row's largest
+    are dropped first.
     """
     A = sparse.csr_matrix(problem.A, copy=True)
-    rmax = np.repeat(abs(A).max(axis=1).toarray().ravel(), np.diff(A.indptr))
-    A.data[np.abs(A.data) < PRUNE_BELOW * rmax] = 0.0
-    A.eliminate_zeros()
-    A = A.tocsc()
-    b, q = problem.b.copy(), problem.q.copy()
-    P = sparse.csc_matrix(problem.P + sparse.triu(problem.P, k=1).T)
-    d = np.ones(A.shape[1])
+    A.sum_duplicates()
+    rows = np.repeat(np.arange(A.shape[0]), np.diff(A.indptr))
+    rmax = _segment_max(np.abs(A.data), A.indptr)
+    keep = np.abs(A.data) >= PRUNE_BELOW * rmax[rows]
+    rows, cols, vals = rows[keep], A.indices[keep], A.data[keep]
+    by_col = np.lexsort((rows, cols))
+    col_ptr = np.searchsorted(cols[by_col], np.arange(A.shape[1] + 1))
+    row_ptr = np.searchsorted(rows, np.arange(A.shape[0] + 1))
+    Pf = sparse.coo_matrix(problem.P + sparse.triu(problem.P, k=1).T)
+    p_ptr_order = np.argsort(Pf.col, kind="stable")
+    p_col_ptr = np.searchsorted(Pf.col[p_ptr_order], np.arange(A.shape[1] + 1))
+    p_vals = Pf.data.astype(float).copy()
+    r_scale, d = np.ones(A.shape[0]), np.ones(A.shape[1])
     for _ in range(PRESCALE_PASSES):
-        rn = np.sqrt(abs(A).max(axis=1).toarray().ravel())
-        cn = np.sqrt(np.maximum(abs(A).max(axis=0).toarray().ravel(),
-                                abs(P).max(axis=0).toarray().ravel()))
+        absv = np.abs(vals)
+        rn = np.sqrt(_segment_max(absv, row_ptr))
+        cn = np.sqrt(np.maximum(_segment_max(absv[by_col], col_ptr),
+                                _segment_max(np.abs(p_vals)[p_ptr_order], p_col_ptr)))
         rn[rn == 0] = 1.0
         cn[cn == 0] = 1.0
-        A = sparse.csc_matrix(sparse.diags(1 / rn) @ A @ sparse.diags(1 / cn))
-        P = sparse.csc_matrix(sparse.diags(1 / cn) @ P @ sparse.diags(1 / cn))
-        b, q, d = b / rn, q / cn, d / cn
-    return sparse.triu(P, format="csc"), q, A, b, d
+        vals = vals / (rn[rows] * cn[cols])
+        p_vals = p_vals / (cn[Pf.row] * cn[Pf.col])
+        r_scale, d = r_scale / rn, d / cn
+    A_s = sparse.csc_matrix((vals, (rows, cols)), shape=A.shape)
+    P_s = sparse.triu(sparse.csc_matrix((p_vals, (Pf.row, Pf.col)), shape=Pf.shape),
+                      format="csc")
+    return P_s, problem.q * d, A_s, problem.b * r_scale, d
 
 
 def solve(problem: ConicProblem, max_iter: int = 200, threads: int = 0,
