@@ -23,9 +23,11 @@ Method of ``U`` (DESIGN.md §8: the problem as data, then the solver, then the f
    every sample is free, the whole bandwidth of the record) and free ends by default
    (:mod:`cuetune.ocp.spline`);
 2. :func:`cuetune.ocp.problem.assemble` linearises the kinematics (Eqns 4, 5) and the
-   hexapod IK about the current trajectory and builds a second-order-cone program whose
-   objective is the VMPE (Eqn 14) of the linearised chain, every limit at ``1 − margin``;
-3. :func:`cuetune.ocp.solve.solve` (Clarabel) solves it;
+   hexapod IK about the current trajectory and builds a QP whose objective is the quadratic
+   that majorises the VMPE (Eqn 14) of the linearised chain and touches it at the current
+   trajectory (:func:`cuetune.ocp.problem.majoriser_rows`; ``subproblem="cone"``: the VMPE
+   itself, second-order cones), every limit at ``1 − margin``;
+3. :func:`cuetune.ocp.solve.solve` (Clarabel) solves it (:func:`_solve_quadratic`);
 4. the step is judged by the forward chain and the true IK (:func:`cuetune.ocp.chain.judge`),
    with a line search (:func:`_line_search`): the full step; when it leaves a limit, the
    largest step inside every limit (bisection between the reference, inside, and the full

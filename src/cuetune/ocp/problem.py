@@ -40,6 +40,12 @@ The objective is ``Σ_a t_a · 100 / n_axes``: the VMPE of Eqn 14 itself (the me
 root-mean-square of the NRMSEs), exactly, for the linearised kinematics, plus an optional
 small proximal term on the change of the correction's acceleration (:func:`assemble`). With
 ``rmse`` weights (:func:`objective_weights`) it is the mean RMSE of one channel (Eqns 10, 11).
+
+With ``majorise_at`` (the rounds of :func:`cuetune.ocp.core.optimum` by default) the cones
+and ``t``, ``tau`` give way to an ``err`` block, each axis's error relative to the
+reference's, and a quadratic objective that majorises the VMPE and touches it at the
+reference (:func:`majoriser_rows`): a QP, which Clarabel solves in a third of the
+iterations (the cones' optimum sits at their apex where the chain can copy the aircraft).
 """
 
 from __future__ import annotations
