@@ -332,11 +332,12 @@ def _solve_quadratic(prob: ConicProblem, threads: int) -> Solution:
     Scaled first by :func:`cuetune.ocp.solve._prescale` (rows and columns to unit size,
     unbounded) with Clarabel's own equilibration off: with Clarabel's equilibration alone
     (its scales bounded to [1e-4, 1e4]) the first factorisation failed now and then
-    (status ``NumericalError`` after one iteration, no step; 3 of 5 rounds of a 20 s hover,
-    none with the prescaling). Should an attempt still fail so, the next of
-    :data:`ATTEMPTS` is tried (Clarabel's equilibration; then the objective scaled by 0.1,
-    the gap alike: the same minimiser). The solution of the last attempt is returned, its
-    seconds those of all.
+    (status ``NumericalError`` after one iteration, no step: in 2 of the 3 rounds of a
+    20 s hover; of the 5 problems of those rounds, retries included, 2 failed so with
+    Clarabel's equilibration, 3 with none, none with the prescaling). Should an attempt
+    still fail so, the next of :data:`ATTEMPTS` is tried (Clarabel's equilibration; then
+    the objective scaled by 0.1, the gap alike: the same minimiser). The solution of the
+    last attempt is returned, its seconds those of all.
     """
     sol, seconds = None, 0.0
     for pre, equilibrate, k in ATTEMPTS:
