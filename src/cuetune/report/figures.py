@@ -680,6 +680,73 @@ def plot_control_activity(result: StudyResult) -> Figure | None:
     return fig
 
 
+# ----- frequency-domain criteria of every family ----------------------------------------------
+def sinacori_points(result: StudyResult) -> list[dict[str, Any]]:
+    """Each MTS's Sinacori points: a classical washout's analytic, from its filters
+    (:func:`cuetune.criteria.sinacori.sinacori`); another family's simulated at 1 rad/s
+    (:func:`cuetune.mda.frequency.drive_sinacori`; an axis without a steady sinusoidal
+    response has none)."""
+    from ..criteria.sinacori import sinacori
+    from ..mda.frequency import drive_sinacori
+
+    return [sinacori(m) if fam == "cwa" else drive_sinacori(m, result.platform)
+            for m, fam in zip(result.mts, result.families, strict=True)]
+
+
+def _sinacori_figure(result: StudyResult) -> Figure:
+    from .sinacori_chart import plot_sinacori, plot_sinacori_points
+
+    if all(f == "cwa" for f in result.families):  # as the report always drew it
+        return plot_sinacori([m.model_copy(update={"name": lab})
+                              for m, lab in zip(result.mts, result.mts_labels, strict=True)])
+    names = [lab if fam == "cwa" else f"{lab} ({fam}, simulated)"
+             for lab, fam in zip(result.mts_labels, result.families, strict=True)]
+    return plot_sinacori_points(sinacori_points(result), names,
+                                legend_title="MTS or motion drive")
+
+
+def _sinacori_caption(result: StudyResult) -> str:
+    text = ("Gain and phase distortion of each washout channel at 1 rad/s, with the "
+            "fidelity regions (boundaries approximate); every marker at its true "
+            "coordinates: markers of MTSs that coincide are drawn concentric, the "
+            "first MTS largest.")
+    if all(f == "cwa" for f in result.families):
+        return text
+    return (text + " Classical washout MTSs: analytic, from their filters. The other families "
+            "(\"simulated\" in the legend): measured by running a 1-rad/s sine in one DOF at "
+            "the rotation centre through the drive to steady state, the platform's angle per "
+            "the aircraft's (specific force held at 1 g) or its acceleration per the "
+            "aircraft's specific force; for a classical washout this is its rotational and "
+            "heave high-pass, and its surge and sway high-pass times (1 - tilt low-pass). An "
+            "axis whose response is not a steady sinusoid has no marker; a drive has no tilt "
+            "channel.")
+
+
+def omct_results(result: StudyResult) -> dict[str, Any]:
+    """The OMCT of every MTS by label: a classical washout's analytic (the linearised chain,
+    :func:`cuetune.criteria.omct.omct`), another family's simulated through its trajectory
+    (:func:`cuetune.mda.frequency.drive_omct`)."""
+    from ..criteria.omct import omct
+    from ..mda.frequency import drive_omct
+
+    return {lab: (omct(m, result.platform) if fam == "cwa" else
+                  drive_omct(m, result.platform))
+            for m, lab, fam in zip(result.mts, result.mts_labels, result.families,
+                                   strict=True)}
+
+
+def _omct_caption(result: StudyResult) -> str:
+    text = ("Objective Motion Cueing Test (analytic, linearised chain) of each MTS; "
+            "phases continuous from the low-frequency end.")
+    if all(f == "cwa" for f in result.families):
+        return text
+    return ("Objective Motion Cueing Test of each MTS or drive: classical washout MTSs "
+            "analytic (linearised chain, solid); the other families simulated (dashed): each "
+            "test's sine (0.5 deg, 0.05 m/s²) run through the drive to steady state, gain and "
+            "phase from the Fourier coefficients over whole periods; a ringed frequency's "
+            "response was not steady or not sinusoidal. Phases continuous along frequency.")
+
+
 # ----- all ----------------------------------------------------------------------------------
 def study_figures(result: StudyResult, condition: str | None = None,
                   mts: list[str] | None = None) -> list[StudyFigure]:
@@ -691,16 +758,12 @@ def study_figures(result: StudyResult, condition: str | None = None,
     condition, mts : the condition and MTSs of the time-history figures (default
         :func:`default_pair`).
     """
-    from ..criteria.omct import omct
     from .omct_plot import plot_omct
-    from .sinacori_chart import plot_sinacori
 
     dc, dm = default_pair(result)
     condition, mts = condition or dc, mts or dm
     pair = " and ".join(mts)
     dom, _, dom_src = result.dominant_axes(condition)
-    named = [m.model_copy(update={"name": lab})
-             for m, lab in zip(result.mts, result.mts_labels, strict=True)]
     mean_note = ("; hatched bar: mean over conditions" if len(result.conditions) > 1 else "")
     out = [
         StudyFigure("vmpe", "VMPE per MTS and condition",
@@ -726,12 +789,8 @@ def study_figures(result: StudyResult, condition: str | None = None,
                     plot_metric_bars(result, "correlation_mean", "mean correlation ρ [-]",
                                      "Correlation of perceived motion, aircraft vs simulator",
                                      fmt="{:.2f}")),
-        StudyFigure("sinacori", "Sinacori chart",
-                    "Gain and phase distortion of each washout channel at 1 rad/s, with the "
-                    "fidelity regions (boundaries approximate); every marker at its true "
-                    "coordinates: markers of MTSs that coincide are drawn concentric, the "
-                    "first MTS largest.",
-                    plot_sinacori(named)),
+        StudyFigure("sinacori", "Sinacori chart", _sinacori_caption(result),
+                    _sinacori_figure(result)),
         StudyFigure("perceived", "Perceived motion, aircraft vs simulator",
                     f"Perceived specific force and angular rate on condition {condition} for "
                     f"{pair}; shaded: error; dashed: perception thresholds.",
@@ -748,12 +807,8 @@ def study_figures(result: StudyResult, condition: str | None = None,
                     "Peak use of each DOF's displacement, velocity and acceleration limit and of "
                     f"the actuator stroke (100 % = at the limit; above {NEAR_LIMIT_PERCENT:g} % "
                     "= near the limit).", plot_envelope(result)),
-        StudyFigure("omct", "OMCT",
-                    "Objective Motion Cueing Test (analytic, linearised chain) of each MTS; "
-                    "phases continuous from the low-frequency end.",
-                    plot_omct({lab: omct(m, result.platform)
-                               for m, lab in zip(result.mts, result.mts_labels, strict=True)},
-                              ncols=3)),
+        StudyFigure("omct", "OMCT", _omct_caption(result),
+                    plot_omct(omct_results(result), ncols=3)),
     ]
     rf = plot_ratings(result)
     if rf is not None:

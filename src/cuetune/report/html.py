@@ -185,49 +185,88 @@ def _metrics_table(rows: list[dict[str, Any]]) -> str:
 
 
 def coefficient_rows(result: StudyResult) -> list[tuple[str, str, list[float | str]]]:
-    """The coefficients of every MTS: (name, unit, values per MTS), tuned k and wn first."""
+    """The coefficients of every MTS: (name, unit, values per MTS), tuned k and wn first; a
+    drive of another family has "—" (its parameters are in :func:`family_parameter_rows`)."""
+    cwa = [m if f == "cwa" else None for m, f in zip(result.mts, result.families, strict=True)]
+
+    def per(get: Any) -> list[float | str]:
+        return [get(m) if m is not None else "—" for m in cwa]
+
     rows: list[tuple[str, str, list[float | str]]] = []
     for c in CHANNELS:
-        rows.append((f"{c}.k", "-", [m.channel(c).k for m in result.mts]))
-        rows.append((f"{c}.wn", "rad/s", [m.channel(c).wn for m in result.mts]))
+        rows.append((f"{c}.k", "-", per(lambda m, c=c: m.channel(c).k)))
+        rows.append((f"{c}.wn", "rad/s", per(lambda m, c=c: m.channel(c).wn)))
     for c in CHANNELS:
-        rows.append((f"{c}.zeta", "-", [m.channel(c).zeta for m in result.mts]))
+        rows.append((f"{c}.zeta", "-", per(lambda m, c=c: m.channel(c).zeta)))
     for c in TRANSLATIONAL + ROTATIONAL:
-        rows.append((f"{c}.wb", "rad/s", [m.channel(c).wb for m in result.mts]))
-    rows.append(("tilt rate limit", "deg/s", [m.tilt.rate_limit_deg_s for m in result.mts]))
+        rows.append((f"{c}.wb", "rad/s", per(lambda m, c=c: m.channel(c).wb)))
+    rows.append(("tilt rate limit", "deg/s", per(lambda m: m.tilt.rate_limit_deg_s)))
     rows.append(("tilt acceleration limit", "deg/s²",
-                 [m.tilt.accel_limit_deg_s2 for m in result.mts]))
+                 per(lambda m: m.tilt.accel_limit_deg_s2)))
     for ax in TRANSLATIONAL + ROTATIONAL:
         vals: list[float | str] = []
-        for m in result.mts:
-            lim = getattr(m.limits, ax)
-            if not m.limits.enabled or lim is None or lim.kind == "none":
+        for m in cwa:
+            lim = getattr(m.limits, ax) if m is not None else None
+            if m is None:
+                vals.append("—")
+            elif not m.limits.enabled or lim is None or lim.kind == "none":
                 vals.append("none")
             else:
                 level = lim.level_m_s2 if ax in TRANSLATIONAL else lim.level_deg_s
                 vals.append(f"{lim.kind} {level:g}")
-        if any(v != "none" for v in vals):
+        if any(v not in ("none", "—") for v in vals):
             rows.append((f"{ax} input limiter", "m/s²" if ax in TRANSLATIONAL else "deg/s",
                          vals))
     return rows
 
 
-def _coefficients(result: StudyResult) -> str:
-    head = ('<tr><th class="l">coefficient</th><th class="l">unit</th>'
-            + "".join(f"<th>{escape(lab)}</th>" for lab in result.mts_labels) + "</tr>")
+def family_parameter_rows(result: StudyResult) -> list[tuple[str, str, list[float | str]]]:
+    """The parameters and settings of the study's drives of other families: (``family.name``,
+    unit, values per MTS label; "" where the column is not of that family)."""
+    rows: list[tuple[str, str, list[float | str]]] = []
+    fams = list(dict.fromkeys(f for f in result.families if f != "cwa"))
+    for fam in fams:
+        drives = [m if f == fam else None
+                  for m, f in zip(result.mts, result.families, strict=True)]
+        first = next(d for d in drives if d is not None)
+        for spec in first.SPECS:
+            rows.append((f"{fam}.{spec.name}", spec.unit,
+                         [d.value(spec.name) if d is not None else "" for d in drives]))
+        for key in first.settings:
+            rows.append((f"{fam}.settings.{key}", "-",
+                         [str(d.settings[key]) if d is not None else "" for d in drives]))
+    return rows
+
+
+def _table_rows(rows: list[tuple[str, str, list[float | str]]]) -> list[str]:
     body = []
-    for name, unit, vals in coefficient_rows(result):
+    for name, unit, vals in rows:
         cells = "".join(
             (_td(v, 4, name) if isinstance(v, float | int) else
              f'<td data-key="{escape(name)}">{escape(v)}</td>') for v in vals)
         body.append(f'<tr><td class="l">{escape(name)}</td><td class="l">{escape(unit)}</td>'
                     f"{cells}</tr>")
+    return body
+
+
+def _coefficients(result: StudyResult) -> str:
+    head = ('<tr><th class="l">coefficient</th><th class="l">unit</th>'
+            + "".join(f"<th>{escape(lab)}</th>" for lab in result.mts_labels) + "</tr>")
+    body = _table_rows(coefficient_rows(result))
     src = "".join(f"<li>{escape(lab)}: {escape(str(s))}</li>"
                   for lab, s in zip(result.mts_labels, result.mts_sources, strict=False))
+    fam = ""
+    if any(f != "cwa" for f in result.families):
+        fam_head = ('<tr><th class="l">parameter</th><th class="l">unit</th>'
+                    + "".join(f"<th>{escape(lab)} ({escape(f)})</th>" for lab, f in
+                              zip(result.mts_labels, result.families, strict=True)) + "</tr>")
+        fam = (f'<p>Motion drives of other families (docs/mda.md): their parameters and '
+               f'settings.</p><div class="wide"><table id="family-parameters">{fam_head}'
+               f'{"".join(_table_rows(family_parameter_rows(result)))}</table></div>')
     return (f'<div class="wide"><table id="coefficients">{head}{"".join(body)}</table></div>'
             '<p class="note">High-pass k s²/(s² + 2ζωn s + ωn²) · s/(s + ωb) (ωb = 0: 2nd '
             "order); tilt low-pass k ωn²/(s² + 2ζωn s + ωn²). The 16 tuned coefficients are "
-            f"the first 16 rows.</p><p>Sources:</p><ul>{src}</ul>")
+            f"the first 16 rows.</p>{fam}<p>Sources:</p><ul>{src}</ul>")
 
 
 def _ratings(result: StudyResult, metrics: dict[str, Any]) -> str:

@@ -178,8 +178,34 @@ def plot_sinacori(mts_list: Sequence[MotionTuningSet | str | Path],
     mtss = [load_mts(m) for m in mts_list]
     if not mtss:
         raise CuetuneError("plot_sinacori: give at least one MTS")
-    points = [sinacori(m, crit) for m in mtss]
+    return plot_sinacori_points([sinacori(m, crit) for m in mtss], [m.name for m in mtss],
+                                crit, ax_grid)
 
+
+def plot_sinacori_points(points: Sequence[Mapping[str, Any]], names: Sequence[str],
+                         criterion: str | SinacoriCriterion = DEFAULT_CRITERION,
+                         ax_grid=None, regions_file: str | Path | None = None,
+                         legend_title: str = "Motion Tuning Set"):
+    """Plot given Sinacori points (one mapping per MTS or drive) on the chart.
+
+    Parameters
+    ----------
+    points : sequence of mapping str -> SinacoriPoint or None
+        Per MTS or drive, its points by channel (:func:`cuetune.criteria.sinacori.sinacori`,
+        or :func:`cuetune.mda.frequency.drive_sinacori` for another family); a channel absent
+        or ``None`` has no marker (a drive without tilt channels, an axis without a steady
+        1-rad/s response).
+    names : the legend's label of each
+    criterion, ax_grid, regions_file : as :func:`plot_sinacori`
+    legend_title : title of the legend of the markers
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    crit = get_criterion(criterion, regions_file)
+    if not points or len(points) != len(names):
+        raise CuetuneError("plot_sinacori: give one name per set of points (at least one)")
     if ax_grid is None:
         fig, axes = _new_figure()
         own_figure = True
@@ -191,8 +217,8 @@ def plot_sinacori(mts_list: Sequence[MotionTuningSet | str | Path],
         own_figure = False
     channels = (AXES + TILT)[: len(axes)]
 
-    colours = [_COLOURS[i % len(_COLOURS)] for i in range(len(mtss))]
-    markers = [_MARKERS[i % len(_MARKERS)] for i in range(len(mtss))]
+    colours = [_COLOURS[i % len(_COLOURS)] for i in range(len(points))]
+    markers = [_MARKERS[i % len(_MARKERS)] for i in range(len(points))]
     ranges = _chart_ranges(points)
     drawn: list[tuple[Any, list[Any]]] = []
     for idx, (ax, ch) in enumerate(zip(axes, channels, strict=False)):
@@ -200,17 +226,20 @@ def plot_sinacori(mts_list: Sequence[MotionTuningSet | str | Path],
         drawn.append((ax, _plot_points(ax, ch, points, colours, markers, xr, yr)))
     _fit_markers(fig, drawn)
     if own_figure:
-        _legends(fig, crit, mtss, colours, markers)
+        _legends(fig, crit, names, colours, markers, legend_title)
     return fig
 
 
 def _chart_ranges(points: Sequence[Mapping[str, Any]]) -> tuple[float, float, float, float]:
     """One x and y range for all region panels, so that panels compare at a glance, and one
     for the tilt panels: ``(xmax, ymax, tmin, tmax)`` (deg, -, deg, rad per f/g)."""
-    xmax = max(100.0, *(p[a].phase_deg + 20.0 for p in points for a in AXES))
-    ymax = max(1.1, *(p[a].gain + 0.06 for p in points for a in AXES))
-    tmin = min(-90.0, *(p[t].phase_deg - 20.0 for p in points for t in TILT))
-    tmax = max(1.1, *(p[t].gain + 0.06 for p in points for t in TILT))
+    def have(chs: Sequence[str]) -> list[Any]:
+        return [p[c] for p in points for c in chs if p.get(c) is not None]
+
+    xmax = max(100.0, *(q.phase_deg + 20.0 for q in have(AXES)))
+    ymax = max(1.1, *(q.gain + 0.06 for q in have(AXES)))
+    tmin = min(-90.0, *(q.phase_deg - 20.0 for q in have(TILT)))
+    tmax = max(1.1, *(q.gain + 0.06 for q in have(TILT)))
     return xmax, ymax, tmin, tmax
 
 
@@ -255,11 +284,12 @@ def _plot_points(ax: Any, ch: str, points: Sequence[Mapping[str, Any]], colours:
     """Each MTS's marker on one channel's panel; returns the marker artists."""
     is_tilt = ch in TILT
     # every marker at its true (phase, gain); coinciding ones concentric, largest first
-    sizes = coincident_sizes([(pts[ch].phase_deg, pts[ch].gain) for pts in points], xr, yr)
+    keep = [j for j, pts in enumerate(points) if pts.get(ch) is not None]
+    sizes = coincident_sizes([(points[j][ch].phase_deg, points[j][ch].gain) for j in keep],
+                             xr, yr)
     arts = []
-    for j, (pts, col, mk, size) in enumerate(zip(points, colours, markers, sizes,
-                                                 strict=True)):
-        p = pts[ch]
+    for j, size in zip(keep, sizes, strict=True):
+        p, col, mk = points[j][ch], colours[j], markers[j]
         if is_tilt:  # open markers: no region applies; thick edges nest as rings
             style = dict(markeredgecolor=col, markeredgewidth=1.8, markerfacecolor="none")
         else:
@@ -269,8 +299,9 @@ def _plot_points(ax: Any, ch: str, points: Sequence[Mapping[str, Any]], colours:
     return arts
 
 
-def _legends(fig: Any, crit: SinacoriCriterion, mtss: Sequence[MotionTuningSet],
-             colours: list[str], markers: list[str]) -> None:
+def _legends(fig: Any, crit: SinacoriCriterion, names: Sequence[str],
+             colours: list[str], markers: list[str],
+             title: str = "Motion Tuning Set") -> None:
     """The regions' legend (titled with the criterion) above, the MTSs' legend below."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -286,10 +317,10 @@ def _legends(fig: Any, crit: SinacoriCriterion, mtss: Sequence[MotionTuningSet],
                title=f"{crit.title}: washout gain and phase at 1 rad/s (region boundaries "
                      "approximate, digitised from the published figure)")
     sets = [Line2D([], [], linestyle="none", marker=mk, markersize=9, markerfacecolor=col,
-                   markeredgecolor="k", label=m.name)
-            for m, col, mk in zip(mtss, colours, markers, strict=True)]
+                   markeredgecolor="k", label=name)
+            for name, col, mk in zip(names, colours, markers, strict=True)]
     fig.legend(handles=sets, loc="outside lower center", ncols=min(len(sets), 5),
-               frameon=False, fontsize=10, title="Motion Tuning Set", title_fontsize=10)
+               frameon=False, fontsize=10, title=title, title_fontsize=10)
 
 
 # ----- the `cuetune sinacori` command ----------------------------------------------------------

@@ -6,15 +6,22 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+import tomllib
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from ..errors import CuetuneError
+from ..mda import MotionDrive, list_drive_presets, load_drive
 from ..records import FlightRecord
 from ..trial import RATING_SCALES
+from ..tuning import MotionTuningSet, load_mts
+
+#: what a study compares: a classical washout MTS, or a motion drive of another family
+Motion = MotionTuningSet | MotionDrive
 
 
 def slug(label: str) -> str:
@@ -48,6 +55,49 @@ def record_sha256(record: FlightRecord, path: Path | None = None) -> str:
         for arr in (record.t, record.f_cg, record.omega, record.omega_dot):
             h.update(np.ascontiguousarray(arr, dtype="<f8").tobytes())
     return h.hexdigest()
+
+
+def _family_of_file(path: Path) -> str:
+    """The ``family`` key of a TOML file ("cwa" when absent, or when the file does not parse:
+    then :func:`cuetune.tuning.load_mts` reports the error as before)."""
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return "cwa"
+    family = data.get("family", "cwa")
+    return family if isinstance(family, str) else repr(family)
+
+
+def load_motion(source: Any) -> Motion:
+    """What a study's ``[[mts]]`` source names: an MTS or a motion drive of any family.
+
+    A classical washout (a CWA file or preset, a :class:`~cuetune.tuning.MotionTuningSet`, a
+    ``cuetune.mda.cwa.CwaDrive``) is returned as a :class:`~cuetune.tuning.MotionTuningSet`,
+    loaded by :func:`cuetune.tuning.load_mts` exactly as before, so that it is assessed by
+    :func:`cuetune.assess.assess` bit for bit; a ``family = "optimal" | "adaptive" | "mpc"``
+    file, a family preset (``heliflight-r-optimal`` ...) or a :class:`~cuetune.mda.MotionDrive`
+    of such a family is returned as the drive (:func:`cuetune.mda.load_drive`).
+
+    Raises
+    ------
+    TuningError
+        Whatever :func:`~cuetune.tuning.load_mts` or :func:`~cuetune.mda.load_drive` refuses
+        (the message names the file and the key).
+    """
+    if isinstance(source, MotionTuningSet):
+        return source
+    if isinstance(source, MotionDrive):
+        return source.mts if source.FAMILY == "cwa" else source  # type: ignore[attr-defined]
+    path = Path(source)
+    if str(source) in list_drive_presets() or (
+            path.is_file() and _family_of_file(path) != "cwa"):
+        return load_drive(source)
+    return load_mts(source)
+
+
+def motion_family(m: Motion) -> str:
+    """The family of a study's MTS or drive: ``"cwa"`` for a classical washout MTS."""
+    return "cwa" if isinstance(m, MotionTuningSet) else m.FAMILY
 
 
 def _read_ratings(path: Path, where: str, mts_label: str | None = None) -> pd.DataFrame:

@@ -17,7 +17,7 @@ from ..perception import Thresholds
 from ..platform import Platform
 from ..records import FlightRecord
 from ..trial import Run
-from ..tuning import MotionTuningSet
+from .inputs import Motion, motion_family
 
 Progress = Callable[[int, int, str], None]
 
@@ -34,7 +34,8 @@ class StudyResult:
     mts_labels : list of str
     records : list of FlightRecord
         One per condition; in a trial one per run (condition × MTS order), as ``runs``.
-    mts : list of MotionTuningSet
+    mts : list of MotionTuningSet or MotionDrive
+        A classical washout MTS, or a motion drive of another family (``family``).
     platform : Platform
     axes : tuple of str
         Axes in the VMPE and mean correlation.
@@ -62,7 +63,7 @@ class StudyResult:
     conditions: list[str]
     mts_labels: list[str]
     records: list[FlightRecord]
-    mts: list[MotionTuningSet]
+    mts: list[Motion]
     platform: Platform
     axes: tuple[str, ...]
     assessments: dict[tuple[str, str], Assessment]
@@ -79,6 +80,12 @@ class StudyResult:
     runs: list[Run] = field(default_factory=list)
     bounds: dict[str, float] = field(default_factory=dict)
     lower_bounds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def families(self) -> list[str]:
+        """The family of each MTS (``mts_labels`` order): ``"cwa"`` for a classical washout
+        MTS, else the drive's (``"optimal"``, ``"adaptive"``, ``"mpc"``)."""
+        return [motion_family(m) for m in self.mts]
 
     @property
     def is_trial(self) -> bool:

@@ -17,8 +17,8 @@ from ..perception import Thresholds
 from ..platform import Platform, load_platform
 from ..records import FlightRecord, load_record
 from ..trial import Run
-from ..tuning import MotionTuningSet, load_mts
-from .inputs import _check_labels, check_ratings, record_sha256
+from ..tuning import MotionTuningSet
+from .inputs import Motion, _check_labels, check_ratings, load_motion, record_sha256
 from .result import Progress, StudyResult
 from .tables import _with_ratings, metrics_row
 
@@ -32,7 +32,26 @@ def _as_record(item: FlightRecord | str | Path, i: int) -> tuple[FlightRecord, P
     return load_record(p), p
 
 
-def _mts_sources(mts_list: Sequence[MotionTuningSet | str | Path],
+def assess_motion(record: FlightRecord, m: Motion, platform: Platform,
+                  axes: tuple[str, ...], thresholds: Thresholds,
+                  prepared: Any | None = None) -> Assessment:
+    """One pair assessed with its signals: an MTS by :func:`cuetune.assess.assess` (as a study
+    always did, bit for bit), a drive of another family by :func:`cuetune.mda.assess_drive`
+    (its trajectory judged by the shared chain: the same :class:`Assessment`)."""
+    if isinstance(m, MotionTuningSet):
+        return assess(record, m, platform, axes=axes, thresholds=thresholds, signals=True,
+                      prepared=prepared)
+    from ..mda import assess_drive
+
+    try:
+        return assess_drive(record, m, platform, axes=axes, thresholds=thresholds,
+                            signals=True, prepared=prepared)
+    except CuetuneError as exc:
+        raise CuetuneError(f"{m.FAMILY} drive {m.name!r} on record {record.name!r}: "
+                           f"{exc}") from None
+
+
+def _mts_sources(mts_list: Sequence[Motion | str | Path],
                  mts_sources: Sequence[str] | None) -> list[str]:
     """The MTSs' sources for the report: as given, else the preset name, path or MTS name."""
     if mts_sources is not None:
@@ -70,7 +89,7 @@ def _now() -> str:
 
 def run_study(
     records: Sequence[FlightRecord | str | Path],
-    mts_list: Sequence[MotionTuningSet | str | Path],
+    mts_list: Sequence[Motion | str | Path],
     platform: Platform | str | Path = "heliflight-r",
     axes: Sequence[str] | None = None,
     record_labels: Sequence[str] | None = None,
@@ -91,7 +110,10 @@ def run_study(
     ----------
     records : sequence of FlightRecord or record file paths
         The conditions.
-    mts_list : sequence of MotionTuningSet, TOML paths or preset names
+    mts_list : sequence of MotionTuningSet, MotionDrive, TOML paths or preset names
+        Classical washout MTSs or motion drives of any family (:func:`load_motion`): an MTS is
+        assessed by :func:`cuetune.assess.assess`, another family by
+        :func:`cuetune.mda.assess_drive`, on the same prepared record.
     platform : Platform, TOML path or preset name
     axes : axes in the VMPE and mean correlation (default all six, Eqn 14)
     record_labels, mts_labels : labels (default: record names, MTS names); must be unique
@@ -120,7 +142,7 @@ def run_study(
     loaded = [_as_record(r, i) for i, r in enumerate(records, 1)]
     recs = [r for r, _ in loaded]
     sources = list(record_sources) if record_sources is not None else [p for _, p in loaded]
-    mtss = [load_mts(m) for m in mts_list]
+    mtss = [load_motion(m) for m in mts_list]
     msources = _mts_sources(mts_list, mts_sources)
     conds = list(record_labels) if record_labels is not None else [r.name for r in recs]
     mlabels = list(mts_labels) if mts_labels is not None else [m.name for m in mtss]
@@ -148,7 +170,7 @@ def run_study(
 
 
 def _assess_pairs(recs: Sequence[FlightRecord], conds: Sequence[str],
-                  mtss: Sequence[MotionTuningSet], mlabels: Sequence[str], plat: Platform,
+                  mtss: Sequence[Motion], mlabels: Sequence[str], plat: Platform,
                   axes_t: tuple[str, ...], thr: Thresholds, progress: Progress | None,
                   ) -> tuple[dict[tuple[str, str], Assessment], list[dict[str, Any]]]:
     """Assess every MTS on every record, condition by condition: the assessments by
@@ -159,8 +181,8 @@ def _assess_pairs(recs: Sequence[FlightRecord], conds: Sequence[str],
     for rec, cond in zip(recs, conds, strict=True):
         prep = prepare_record(rec, plat, thr)  # once per record, shared by its MTSs
         for m, lab in zip(mtss, mlabels, strict=True):
-            # metrics and signals come from one pass of the compiled loop
-            a = assess(rec, m, plat, axes=axes_t, thresholds=thr, signals=True, prepared=prep)
+            # an MTS's metrics and signals come from one pass of the compiled loop
+            a = assess_motion(rec, m, plat, axes_t, thr, prepared=prep)
             assessments[(cond, lab)] = a
             rows.append(metrics_row(cond, lab, a))
             done += 1
@@ -171,7 +193,7 @@ def _assess_pairs(recs: Sequence[FlightRecord], conds: Sequence[str],
 
 def run_trial(
     runs: Sequence[Run],
-    mts_list: Sequence[MotionTuningSet | str | Path],
+    mts_list: Sequence[Motion | str | Path],
     platform: Platform | str | Path = "heliflight-r",
     axes: Sequence[str] | None = None,
     mts_labels: Sequence[str] | None = None,
@@ -190,7 +212,7 @@ def run_trial(
     runs : sequence of Run
         Each with ``condition``, ``mts`` (one of ``mts_labels``), the record and optionally a
         rating and its scale. Every MTS must be flown exactly once in every condition.
-    mts_list : the MTSs (MotionTuningSet, TOML paths or preset names)
+    mts_list : the MTSs or drives (MotionTuningSet, MotionDrive, TOML paths or preset names)
     platform, axes, progress, name, thresholds, mts_sources, platform_source, description,
     study_path : as for :func:`run_study`
     mts_labels : labels of ``mts_list`` (default the MTS names); the runs name these
@@ -210,7 +232,7 @@ def run_trial(
         raise CuetuneError("trial: no runs; give at least one [[run]]")
     if not mts_list:
         raise CuetuneError("trial: no MTSs; give the MTSs the runs were flown with")
-    mtss = [load_mts(m) for m in mts_list]
+    mtss = [load_motion(m) for m in mts_list]
     mlabels = list(mts_labels) if mts_labels is not None else [m.name for m in mtss]
     if len(mlabels) != len(mtss):
         raise CuetuneError(f"trial: {len(mlabels)} MTS labels for {len(mtss)} MTSs")
@@ -266,7 +288,7 @@ def _trial_ratings(by: dict[tuple[str, str], Run], conds: Sequence[str],
     return check_ratings(pd.DataFrame(rated), conds, mlabels) if rated else None
 
 
-def _assess_runs(ordered: Sequence[Run], mtss: Sequence[MotionTuningSet],
+def _assess_runs(ordered: Sequence[Run], mtss: Sequence[Motion],
                  mlabels: Sequence[str], plat: Platform, axes_t: tuple[str, ...],
                  thr: Thresholds, progress: Progress | None,
                  ) -> tuple[dict[tuple[str, str], Assessment], list[dict[str, Any]]]:
@@ -276,7 +298,7 @@ def _assess_runs(ordered: Sequence[Run], mtss: Sequence[MotionTuningSet],
     rows = []
     for done, r in enumerate(ordered, 1):
         mts = mtss[mlabels.index(r.mts)]
-        a = assess(r.record, mts, plat, axes=axes_t, thresholds=thr, signals=True)
+        a = assess_motion(r.record, mts, plat, axes_t, thr)
         assessments[(r.condition, r.mts)] = a
         rows.append(metrics_row(r.condition, r.mts, a))
         if not r.sha256:

@@ -18,8 +18,7 @@ from ..platform import Platform, load_platform
 from ..record_options import RecordOptions
 from ..records import FlightRecord
 from ..trial import Run, check_rating
-from ..tuning import MotionTuningSet, load_mts
-from .inputs import _check_labels, _read_ratings, check_ratings
+from .inputs import Motion, _check_labels, _read_ratings, check_ratings, load_motion
 from .result import Progress, StudyResult
 from .run import run_study, run_trial
 
@@ -41,7 +40,8 @@ class StudySpec:
     record_labels : list of str
     record_sources : list of Path or None
         The record files (``None`` for records built in memory).
-    mts : list of MotionTuningSet
+    mts : list of MotionTuningSet or MotionDrive
+        Classical washout MTSs, or motion drives of another family (:func:`load_motion`).
     mts_labels : list of str
     mts_sources : list of str
         Preset names or MTS files, as resolved.
@@ -61,7 +61,7 @@ class StudySpec:
     records: list[FlightRecord]
     record_labels: list[str]
     record_sources: list[Path | None]
-    mts: list[MotionTuningSet]
+    mts: list[Motion]
     mts_labels: list[str]
     mts_sources: list[str]
     platform: Platform
@@ -208,7 +208,7 @@ def _load_record_tables(path: Path, recs_raw: list, record_options: RecordOption
     return records, rlabels, rsources
 
 
-def _load_mts_tables(path: Path, mts_raw: list) -> tuple[list[MotionTuningSet], list[str],
+def _load_mts_tables(path: Path, mts_raw: list) -> tuple[list[Motion], list[str],
                                                           list[str], list[pd.DataFrame]]:
     """Load each ``[[mts]]`` table's MTS: the MTSs, their labels, their resolved sources and
     the ratings files of the MTSs that name one (read, not yet checked against the labels)."""
@@ -227,7 +227,7 @@ def _load_mts_tables(path: Path, mts_raw: list) -> tuple[list[MotionTuningSet], 
         cand = _resolve(path.parent, src)
         resolved = str(cand) if (cand.exists() or src.lower().endswith(".toml")) else src
         try:
-            m = load_mts(resolved)
+            m = load_motion(resolved)
         except CuetuneError as exc:
             raise CuetuneError(f"{where}: {exc}") from None
         label = str(entry.get("label", m.name))
@@ -401,7 +401,7 @@ def _spec_from_lists(records: list[str], mts: list[str], platform: str, ratings:
     for i, item in enumerate(mts, 1):
         label, src = _split_label(item)
         try:
-            m = load_mts(src)
+            m = load_motion(src)
         except CuetuneError as exc:
             raise CuetuneError(f"--mts {i}: {exc}") from None
         mtss.append(m)

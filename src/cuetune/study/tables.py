@@ -167,6 +167,9 @@ def metrics_json(result: StudyResult) -> dict[str, Any]:
         "vmpe_kind": vmpe_kind(result.axes),
         "conditions": list(result.conditions),
         "mts": list(result.mts_labels),
+        # the motion drive family of each MTS label: "cwa" (classical washout), "optimal",
+        # "adaptive", "mpc" (cuetune.mda); every row is judged by the same chain
+        "mts_family": dict(zip(result.mts_labels, result.families, strict=True)),
         "kind": "flight trial" if result.is_trial else "records × MTSs",
         "near_limit_percent": NEAR_LIMIT_PERCENT,
         "units": {"rmse_translational": "m/s²", "rmse_rotational": "deg/s",
