@@ -223,6 +223,11 @@ class OptimalWashout(MotionDrive):
         """
         v = self._values
         rz = 0.0 if r_z is None else float(np.asarray(r_z)[2])
+        # the designs are continuous (the record's step enters only the discretisation): a
+        # drive run on many records or sines (cuetune.mda.frequency) solves them once
+        cache = self.__dict__.setdefault("_designs", {})
+        if (g, rz) in cache:
+            return cache[(g, rz)]
         out = {}
         for c, sign in (("x", 1.0), ("y", -1.0)):
             out[c] = design_channel(
@@ -243,6 +248,7 @@ class OptimalWashout(MotionDrive):
             if not np.all(np.isfinite(d.lq.K)) or np.max(np.linalg.eigvals(d.F_A).real) >= 0:
                 raise TuningError(f"{self._where}: the LQ design of channel {c!r} has no "
                                   "stable solution; raise its position weights")
+        cache[(g, rz)] = out
         return out
 
     def trajectory(self, prep: K.Prepared) -> Trajectory:

@@ -244,8 +244,16 @@ def _legend_handles(results_by_mts: Mapping[str, Mapping[str, OmctResult]],
                               ls="-" if method == "analytic" else "--",
                               label=f"{name} ({method})"))
     if any_limited:
+        # cuetune.mda.frequency flags a drive's response that was not steady or sinusoidal
+        reasons = {x for res in results_by_mts.values() for r in res.values()
+                   for x in r.limiters}
+        words = {"not steady": "not steady", "distorted": "not sinusoidal"}
+        odd = [words[x] for x in sorted(reasons & set(words))]
+        parts = ((["limiter acted"] if reasons - set(words) else [])
+                 + (["response " + " or ".join(odd)] if odd else []))
+        label = ", or ".join(parts or ["limiter acted"]) + " (simulated)"
         handles.append(Line2D([], [], ls="none", marker="o", ms=9, mfc="none", mec="k",
-                              label="limiter acted (simulated)"))
+                              label=label))
     if any_boundary:
         from matplotlib.patches import Patch
 
