@@ -33,7 +33,8 @@ def study(
     record: Annotated[list[str] | None, typer.Option(
         help="Record file, optionally LABEL=path (repeatable)")] = None,
     mts: Annotated[list[str] | None, typer.Option(
-        help="MTS preset or TOML, optionally LABEL=source (repeatable)")] = None,
+        help="MTS or motion drive of any family (preset or TOML), optionally LABEL=source "
+             "(repeatable)")] = None,
     platform: Annotated[str, typer.Option(help="Platform preset or TOML")] = "heliflight-r",
     out: Annotated[Path, typer.Option(help="Output folder (report.html, figures, metrics)")] =
         Path("study-out"),
@@ -49,6 +50,9 @@ def study(
     ropts: RecordOptions,
 ) -> None:
     """Assess every MTS on every record and write one self-contained HTML report.
+
+    An MTS may be a motion drive of any family (optimal, adaptive, mpc: a family file or
+    preset); its OMCT and Sinacori points are then simulated (docs/mda.md).
 
     The record options apply to every record; a study file's [[record]] tables may set the
     same keys per record (columns, units, rate_hz, start_s, end_s, fmt, source, check,

@@ -21,6 +21,14 @@ A study file (TOML; paths relative to the file)::
     source = "heliflight-r-baseline"   # preset or TOML path
     label = "Benign"                   # optional (default: the MTS's name)
     ratings = "benign.csv"             # optional: this MTS's ratings (the mts column optional)
+    [[mts]]
+    source = "heliflight-r-optimal"    # a motion drive of another family (file or preset)
+    label = "LQ"
+
+An ``[[mts]]`` source may be a motion drive of any family (``family = "optimal" | "adaptive" |
+"mpc"``, :func:`cuetune.mda.load_drive`; docs/mda.md): a classical washout MTS is assessed by
+:func:`cuetune.assess.assess` as always, another family by :func:`cuetune.mda.assess_drive` on
+the same prepared record (:func:`~cuetune.study.inputs.load_motion`), into the same columns.
 
 A flight trial (Phase III, Figs 18-21) has flown runs instead of ``[[record]]`` tables: each run
 is a record flown with one of the study's MTSs in one condition, optionally rated::
@@ -53,7 +61,7 @@ condition). Every name is re-exported here: ``from cuetune.study import X`` work
 """
 
 from .bounds import add_bounds
-from .inputs import check_ratings, record_sha256, slug
+from .inputs import check_ratings, load_motion, motion_family, record_sha256, slug
 from .result import Progress, StudyResult
 from .run import run_study, run_trial
 from .spec import StudySpec, load_study, study_spec
@@ -73,9 +81,11 @@ __all__ = [
     "add_bounds",
     "check_ratings",
     "limit_status",
+    "load_motion",
     "load_study",
     "metrics_json",
     "metrics_row",
+    "motion_family",
     "rating_correlations",
     "ratings_summary",
     "record_sha256",
