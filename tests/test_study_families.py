@@ -174,3 +174,32 @@ def test_bound_starts_from_the_best_drive_and_shares_are_from_the_baseline(tmp_p
         assert m.loc[lab, "share_of_achievable_gain"] == pytest.approx((base - v) / (base - 0.5))
         assert m.loc[lab, "achievable_optimum_vmpe_percent"] == 0.5
         assert m.loc[lab, "lower_bound_vmpe_percent"] == 0.1
+
+
+def test_report_tables_and_chart_of_a_mixed_study(tmp_path) -> None:
+    """The report's coefficient table has "—" in a drive's column and the family table the
+    drive's own parameters; the Sinacori chart draws a drive's markers only on the axes where
+    it has a point (none on the tilt panels)."""
+    from cuetune.criteria.sinacori import SinacoriPoint
+    from cuetune.report.html import coefficient_rows, family_parameter_rows
+    from cuetune.report.sinacori_chart import plot_sinacori_points
+    from cuetune.tuning import load_mts
+
+    res = load_study(_spec(tmp_path, [("Benign", "heliflight-r-baseline"),
+                                      ("Adaptive", "heliflight-r-adaptive")])).run()
+    base, ad = load_mts("heliflight-r-baseline"), load_drive("heliflight-r-adaptive")
+    coef = {name: vals for name, _, vals in coefficient_rows(res)}
+    assert coef["surge.k"] == [base.channel("surge").k, "—"]
+    assert coef["yaw.wn"] == [base.channel("yaw").wn, "—"]
+    fam = {name: vals for name, _, vals in family_parameter_rows(res)}
+    assert len([n for n in fam if not n.startswith("adaptive.settings.")]) == len(ad.names)
+    for n in ad.names:
+        assert fam[f"adaptive.{n}"] == ["", ad.value(n)]
+    assert fam["adaptive.settings.mts"] == ["", "heliflight-r-baseline"]
+    drive_pts = {ax: SinacoriPoint(0.5, 40.0, "low") for ax in ("surge", "sway", "heave",
+                                                                 "roll", "pitch")}
+    drive_pts["yaw"] = None
+    fig = plot_sinacori_points([sinacori(base), drive_pts], ["Benign", "Adaptive"])
+    markers = [sum(1 for ln in ax.get_lines() if ln.get_marker() not in ("None", None, ""))
+               for ax in fig.axes[:8]]
+    assert markers == [2, 2, 2, 2, 2, 1, 1, 1]  # six axes, then tilt pitch and tilt roll
