@@ -121,6 +121,14 @@ def test_simulated_omct_of_a_cwa_family_is_the_analytic_omct(tmp_path) -> None:
         ana = omct(mts, PLATFORM, tests=t)[t]
         np.testing.assert_allclose(sim.gain, ana.gain, rtol=0.01, err_msg=t)
         np.testing.assert_allclose(sim.phase_deg, ana.phase_deg, atol=0.1, err_msg=t)
+    # one multisine run per test (every frequency at once, the report's method for the MPC)
+    tests = ["roll->roll", "sway->roll"]
+    sim = drive_omct(drive, PLATFORM, tests=tests, method="multisine")
+    ana = omct(mts, PLATFORM, tests=tests)
+    for t in tests:
+        assert sim[t].method == "simulated multisine" and not sim[t].limited.any(), t
+        np.testing.assert_allclose(sim[t].gain, ana[t].gain, rtol=0.01, err_msg=t)
+        np.testing.assert_allclose(sim[t].phase_deg, ana[t].phase_deg, atol=0.1, err_msg=t)
 
 
 def test_simulated_sinacori_of_a_cwa_family_is_its_filters(tmp_path) -> None:

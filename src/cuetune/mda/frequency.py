@@ -58,7 +58,8 @@ from ..criteria.sinacori import (
     classify,
     get_criterion,
 )
-from ..frames import G0
+from ..errors import CuetuneError
+from ..frames import G0, gravity_specific_force
 from ..ocp.chain import trajectory_stimulus
 from ..perception import CANAL, OTOLITH, Thresholds
 from .base import MotionDrive
@@ -154,11 +155,81 @@ def _continuous_phase(h: np.ndarray, w: np.ndarray, anchor: str) -> np.ndarray:
     return np.degrees(out)
 
 
+def _multisine_motion(test: OmctTest, amp_si: float, w: np.ndarray, t: np.ndarray, g: float
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One test's input at every frequency at once, each sine of amplitude ``amp_si`` with
+    Schroeder's phases (a low crest factor): ``f_P, omega, omega_dot`` (N, 3) at the pilot's
+    head and the input signal, consistent as :func:`cuetune.criteria.omct._motion`'s."""
+    k = np.arange(w.size)
+    ph = -np.pi * k * (k - 1) / w.size
+    arg = np.outer(t, w) + ph
+    u = amp_si * np.sin(arg).sum(axis=1)
+    n = t.size
+    omega, omega_dot = np.zeros((n, 3)), np.zeros((n, 3))
+    if test.input_kind == "rotational":
+        euler = np.zeros((n, 3))
+        euler[:, test.input_axis] = u
+        omega[:, test.input_axis] = amp_si * (w * np.cos(arg)).sum(axis=1)
+        omega_dot[:, test.input_axis] = -amp_si * (w * w * np.sin(arg)).sum(axis=1)
+        return gravity_specific_force(euler, g), omega, omega_dot, u
+    f_p = np.zeros((n, 3))
+    f_p[:, 2] = -g
+    f_p[:, test.input_axis] += u
+    return f_p, omega, omega_dot, u
+
+
+def _fit(ys: np.ndarray, w: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares complex amplitudes at every ``w`` (with a constant) of each column of
+    ``ys`` (n, m): ``(m, len(w))``, and each residual's RMS over its fitted oscillation's RMS.
+    Normal equations: the basis is well conditioned over whole periods of the lowest ``w``."""
+    basis = np.column_stack([np.ones_like(t), np.cos(np.outer(t, w)), np.sin(np.outer(t, w))])
+    c = np.linalg.solve(basis.T @ basis, basis.T @ ys)
+    fitted = basis[:, 1:] @ c[1:]
+    rest = ys - c[0] - fitted
+    scale = np.sqrt(np.mean(fitted * fitted, axis=0))
+    ratio = np.where(scale > 0, np.sqrt(np.mean(rest * rest, axis=0)) / np.maximum(scale,
+                                                                                  1e-300),
+                     np.inf)
+    return (c[1:w.size + 1] - 1j * c[w.size + 1:]).T, ratio
+
+
+def _multisine_test(drive: MotionDrive, platform: Any, test: OmctTest, amp_si: float,
+                    w: np.ndarray, g: float, settle_s: float
+                    ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """One run of a test with every frequency at once (a drive linear at these amplitudes):
+    the responses, which frequencies are flagged and why."""
+    dt = _DT_MAX
+    period = 2.0 * math.pi / float(w.min())
+    n_win = round(max(1, math.ceil(_MIN_WINDOW_S / period)) * period / dt)
+    settle = max(settle_s, n_win * dt)
+    while True:
+        n = math.ceil(settle / dt) + n_win
+        t = np.arange(n) * dt
+        f_p, omega, omega_dot, u = _multisine_motion(test, amp_si, w, t, g)
+        y = _respond(drive, platform, f_p, omega, omega_dot, dt, g, np.zeros(3),
+                     _omct_output(test))
+        last, prev = slice(n - n_win, n), slice(n - 2 * n_win, n - n_win)
+        c, ratio = _fit(np.column_stack([y[last], u[last]]), w, t[last])
+        c_prev, _ = _fit(np.column_stack([y[prev], u[prev]]), w, t[prev])
+        h, h_prev, resid = c[0] / c[1], c_prev[0] / c_prev[1], ratio[0]
+        unsteady = np.abs(h - h_prev) > STEADY_RTOL * np.maximum(np.abs(h), 1e-12)
+        if not unsteady.any() or settle >= MAX_SETTLE_S:
+            break
+        settle = min(2.0 * settle, MAX_SETTLE_S)
+    reasons = ["not steady"] if unsteady.any() else []
+    flagged = unsteady.copy()
+    if resid > DISTORTION_MAX:  # not the sum of its sines: not linear at this amplitude
+        reasons.append("distorted")
+        flagged[:] = True
+    return h, flagged, reasons
+
+
 def drive_omct(drive: MotionDrive | str, platform: Any = None,
                tests: str | Iterable[str] | None = ALL_TESTS,
                amplitude: float | Mapping[str, float] | None = None,
                frequencies: Sequence[float] | np.ndarray = OMCT_FREQUENCIES,
-               g: float = G0, settle_s: float = SETTLE_S) -> dict[str, OmctResult]:
+               g: float = G0, settle_s: float = SETTLE_S,
+               method: str = "sines") -> dict[str, OmctResult]:
     """The OMCT of a motion drive of any family, simulated through its trajectory.
 
     Parameters
@@ -168,13 +239,20 @@ def drive_omct(drive: MotionDrive | str, platform: Any = None,
     tests, amplitude, frequencies, g : as :func:`cuetune.criteria.omct.omct` (amplitudes in
         deg of aircraft angle or m/s² of specific force; defaults 0.5 deg and 0.05 m/s²)
     settle_s : first settling time before the analysis windows [s]
+    method : ``"sines"`` (one run per test and frequency: any drive) or ``"multisine"``
+        (one run per test with every frequency at once, Schroeder-phased, the responses by
+        least squares over whole periods of the lowest frequency: for a drive that is linear
+        at these amplitudes, which the fit's residual checks; ~12 times fewer samples)
 
     Returns
     -------
     dict of str to OmctResult
-        ``method = "simulated"``; ``limited`` flags the frequencies whose response was not
-        steady or not sinusoidal, ``limiters`` says which.
+        ``method = "simulated"`` (``"simulated multisine"``); ``limited`` flags the
+        frequencies whose response was not steady or not sinusoidal (with a multisine: not the
+        sum of its sines, every frequency), ``limiters`` says which.
     """
+    if method not in ("sines", "multisine"):
+        raise CuetuneError(f"drive_omct: unknown method {method!r}; use sines or multisine")
     names = check_tests(tests)
     w = _check_frequencies(frequencies)
     amps = _amplitudes(amplitude, names)
@@ -185,6 +263,13 @@ def drive_omct(drive: MotionDrive | str, platform: Any = None,
     for name in names:
         d = OMCT_TESTS[name]
         amp_si = math.radians(amps[name]) if d.input_kind == "rotational" else amps[name]
+        if method == "multisine":
+            hm, flagged_m, why = _multisine_test(drive, plat, d, amp_si, w, g, settle_s)
+            h = d.scale * hm
+            out[name] = OmctResult(name, w.copy(), np.abs(h), _continuous_phase(h, w,
+                                   d.phase_anchor), "simulated multisine", flagged_m,
+                                   tuple(why), amps[name], d)
+            continue
         h = np.empty(w.size, dtype=complex)
         flagged = np.zeros(w.size, dtype=bool)
         reasons: list[str] = []

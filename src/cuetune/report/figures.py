@@ -722,6 +722,12 @@ def _sinacori_caption(result: StudyResult) -> str:
             "channel.")
 
 
+#: families whose OMCT the report measures with one multisine run per test: the MPC solves a QP
+#: per step, so one run per test and frequency would cost it about half an hour of CPU; at the
+#: OMCT's amplitudes its constraints are inactive and it is linear (the fit's residual checks)
+MULTISINE_FAMILIES = ("mpc",)
+
+
 def omct_results(result: StudyResult) -> dict[str, Any]:
     """The OMCT of every MTS by label: a classical washout's analytic (the linearised chain,
     :func:`cuetune.criteria.omct.omct`), another family's simulated through its trajectory
@@ -730,7 +736,8 @@ def omct_results(result: StudyResult) -> dict[str, Any]:
     from ..mda.frequency import drive_omct
 
     return {lab: (omct(m, result.platform) if fam == "cwa" else
-                  drive_omct(m, result.platform))
+                  drive_omct(m, result.platform,
+                             method="multisine" if fam in MULTISINE_FAMILIES else "sines"))
             for m, lab, fam in zip(result.mts, result.mts_labels, result.families,
                                    strict=True)}
 
@@ -743,8 +750,10 @@ def _omct_caption(result: StudyResult) -> str:
     return ("Objective Motion Cueing Test of each MTS or drive: classical washout MTSs "
             "analytic (linearised chain, solid); the other families simulated (dashed): each "
             "test's sine (0.5 deg, 0.05 m/s²) run through the drive to steady state, gain and "
-            "phase from the Fourier coefficients over whole periods; a ringed frequency's "
-            "response was not steady or not sinusoidal. Phases continuous along frequency.")
+            "phase from the Fourier coefficients over whole periods (an MPC: one run per test "
+            "with every frequency at once, Schroeder-phased, fitted by least squares; "
+            "\"simulated multisine\"); a ringed frequency's response was not steady or not "
+            "sinusoidal. Phases continuous along frequency.")
 
 
 # ----- all ----------------------------------------------------------------------------------
