@@ -34,6 +34,7 @@ import pandas as pd
 
 from .calibration import Calibration, calibrate, prepare_calibration
 from .errors import CuetuneError
+from .mda.score import drive_flight_table
 from .optimise import OptimiseResult, ladder, optimise
 from .provenance import versions
 from .records import FlightRecord
@@ -58,6 +59,9 @@ CALIBRATION_SEEDS = 4
 CALIBRATION_SEED_OFFSET = 500
 #: the optimiser's budget (MTS evaluations, each on every training flight)
 DEMO_BUDGET = 4000
+#: motion drive presets beyond the CWA, tuned outside the demo on its training flights (each
+#: preset's description names the command) and assessed here on the validation flights only
+DEMO_DRIVES = ("heliflight-r-mpc-tuned", "heliflight-r-optimal")
 #: what the demo's report says about its records
 DEMO_NOTE = ("The records are pilot-model runs (JSBSim's AH-1S flown by cuetune's pilot model): "
              "the ladder is tuned on the training flights and judged here on validation flights "
@@ -101,7 +105,7 @@ class DemoResult:
         tab = tab.loc[order]
         tab.columns = [f"{w:g} kt" for w in tab.columns]
         s = self.validation.validation.set_index("mts").loc[order]
-        t = self.validation.training.set_index("mts").loc[order]
+        t = self.validation.training.set_index("mts").reindex(order)  # a preset: none
         tab["mean"] = s["vmpe_mean"]
         tab["± std"] = s["vmpe_std"]
         tab["training mean"] = t["vmpe_mean"]
@@ -176,11 +180,14 @@ def run_demo(out_dir: str | Path = "demo-out", seed: int = 0, budget: int = DEMO
              workers: int | None = None, scheduler: str | None = None,
              train_seeds: int = TRAIN_SEEDS, validation_seeds: int = VALIDATION_SEEDS,
              fly_progress: FlyProgress | None = None,
-             calibration_seeds: int = CALIBRATION_SEEDS) -> DemoResult:
+             calibration_seeds: int = CALIBRATION_SEEDS,
+             drives: tuple[str, ...] = DEMO_DRIVES) -> DemoResult:
     """Run the demo into ``out_dir`` (campaign/, records/, mts/, report/); returns what it made.
 
     ``workers``/``scheduler`` choose where the flights are flown (a ``LocalCluster`` sized to
-    the cores by default, see :class:`cuetune.campaign.Engine`).
+    the cores by default, see :class:`cuetune.campaign.Engine`). ``drives``: family presets
+    (:data:`DEMO_DRIVES`) scored on the validation flights beside the ladder (no training or
+    calibration numbers: they were tuned outside the demo).
     """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -225,6 +232,12 @@ def run_demo(out_dir: str | Path = "demo-out", seed: int = 0, budget: int = DEMO
     say(f"scoring every MTS on the {len(val)} validation flights")
     tf = flight_table(sets, train, "heliflight-r")
     vf = flight_table(sets, val, "heliflight-r")
+    if drives:
+        say(f"scoring the presets {', '.join(drives)} on the {len(val)} validation flights "
+            "(tuned outside the demo, not calibrated: the MPC keeps its limits by its margin)")
+        vf = pd.concat([vf, drive_flight_table(drives, val, "heliflight-r",
+                                               workers=_drive_workers(workers))],
+                       ignore_index=True)
     validation = Validation(training=summarise(tf), validation=summarise(vf),
                             training_flights=tf, validation_flights=vf)
     as_tuned = summarise(flight_table(tuned, val, "heliflight-r"))
@@ -249,6 +262,13 @@ def run_demo(out_dir: str | Path = "demo-out", seed: int = 0, budget: int = DEMO
                       mts_paths=mts_paths, ladder_table=table, optimisation=opt,
                       validation=validation, conditions=conditions, study=study, report=report,
                       skipped=skipped, calibration_records=cal, calibrations=calibrations)
+
+
+def _drive_workers(workers: int | None) -> int:
+    """Processes for the drives' validation runs: the flights' workers, else the cores."""
+    import os
+
+    return max(1, workers or len(os.sched_getaffinity(0)))
 
 
 def calibration_frame(calibrations: list[Calibration], as_tuned: pd.DataFrame,

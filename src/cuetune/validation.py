@@ -65,26 +65,32 @@ def flight_table(mts: Sequence[MotionTuningSet | str], records: Sequence[FlightR
     for rec in records:
         prep = prepare_record(rec, plat)
         s = summarise_sums(K.evaluate_batch(params, prep), prep, axes)
-        env = s["env_use"].reshape(len(sets), -1)
-        for i, m in enumerate(sets):
-            j = int(np.argmax(env[i]))
-            d, k = divmod(j, len(KINDS))
-            stroke = float(np.max(s["leg_use"][i]))
-            rows.append({
-                "mts": m.name, "record": rec.name,
-                "vmpe_nrmse_percent": float(s["vmpe_nrmse_percent"][i]),
-                "vmpe": float(s["vmpe"][i]),
-                "correlation_mean": float(s["correlation_mean"][i]),
-                "worst_limit_use_percent": 100.0 * max(float(env[i, j]), stroke),
-                "max_stroke_use_percent": 100.0 * stroke,
-                "max_envelope_use_percent": 100.0 * float(env[i, j]),
-                "envelope_limit": f"{DOFS[d]} {KINDS[k]}",
-                "env_time_beyond_s": float(s["env_time_beyond_s"][i]),
-                "leg_time_beyond_s": float(s["leg_time_beyond_s"][i]),
-                "within_limits": bool(s["env_time_beyond_s"][i] == 0
-                                      and s["leg_time_beyond_s"][i] == 0),
-            })
+        rows.extend(flight_row(m.name, rec.name, s, i) for i, m in enumerate(sets))
     return pd.DataFrame(rows)
+
+
+def flight_row(mts_name: str, record_name: str, s: dict, i: int = 0) -> dict:
+    """One row of :func:`flight_table`: candidate ``i`` of a
+    :func:`cuetune.metrics.summarise_sums` summary ``s`` (any family's, e.g.
+    :func:`cuetune.mda.score.drive_flight_table`)."""
+    env = s["env_use"].reshape(len(s["leg_use"]), -1)
+    j = int(np.argmax(env[i]))
+    d, k = divmod(j, len(KINDS))
+    stroke = float(np.max(s["leg_use"][i]))
+    return {
+        "mts": mts_name, "record": record_name,
+        "vmpe_nrmse_percent": float(s["vmpe_nrmse_percent"][i]),
+        "vmpe": float(s["vmpe"][i]),
+        "correlation_mean": float(s["correlation_mean"][i]),
+        "worst_limit_use_percent": 100.0 * max(float(env[i, j]), stroke),
+        "max_stroke_use_percent": 100.0 * stroke,
+        "max_envelope_use_percent": 100.0 * float(env[i, j]),
+        "envelope_limit": f"{DOFS[d]} {KINDS[k]}",
+        "env_time_beyond_s": float(s["env_time_beyond_s"][i]),
+        "leg_time_beyond_s": float(s["leg_time_beyond_s"][i]),
+        "within_limits": bool(s["env_time_beyond_s"][i] == 0
+                              and s["leg_time_beyond_s"][i] == 0),
+    }
 
 
 def summarise(table: pd.DataFrame) -> pd.DataFrame:
@@ -135,7 +141,8 @@ class Validation:
             return {r["mts"]: {k: v for k, v in r.items() if k != "mts"}
                     for r in df.to_dict(orient="records")}
         tr, va = rows(self.training), rows(self.validation)
-        return {name: {"training": tr[name], "validation": va.get(name)} for name in tr}
+        names = list(tr) + [n for n in va if n not in tr]  # + drives scored on validation only
+        return {name: {"training": tr.get(name), "validation": va.get(name)} for name in names}
 
 
 def validate(mts: Sequence[MotionTuningSet | str], training: Sequence[FlightRecord],

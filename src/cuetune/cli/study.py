@@ -169,7 +169,8 @@ def _print_validation_headline(res: Any) -> None:
     for c in head.columns:
         t.add_column(escape(str(c)), justify="right")
     for m, row in head.iterrows():
-        cells = [f"{v:.2f}" if isinstance(v, float) else str(v) for v in row]
+        cells = [("—" if v != v else f"{v:.2f}") if isinstance(v, float) else str(v)
+                 for v in row]
         n_in, n_all = (int(x) for x in str(row["inside limits"]).split("/"))
         colour = "green" if n_in >= 0.95 * n_all else "red"
         cells[-1] = f"[{colour}]{cells[-1]}[/]"

@@ -55,10 +55,11 @@ from ..perception import CANAL, OTOLITH
 from . import mpc_model as M
 from . import mpc_step as S
 from .base import MotionDrive, ParamSpec, check_trajectory
+from .mpc_predict import Predictor, load_predictor, lowpass_gains
 
 #: scale of a unit perceived-error weight: 1 m/s² of specific force, 0.1 rad/s of rate
 F_SCALE, W_SCALE = 1.0, 0.1
-PREDICTIONS = ("hold", "decay", "perfect")
+PREDICTIONS = ("hold", "decay", "fitted", "perfect")
 #: soft-constraint weights (DAQP's reciprocal quadratic weight, small = stiff)
 SOFT_RHO = 1e-6
 #: legs kept this far inside their stroke by the clamp [m]
@@ -103,6 +104,7 @@ SETTINGS: dict[str, Any] = {
     "margin": 0.06,
     "relinearise_every": 1,
     "clamp": True,
+    "predictor": "",
 }
 
 
@@ -146,6 +148,12 @@ def _model(dt: float, g: float, r_z: tuple, blocks: tuple) -> tuple[M.Perception
 def _aircraft(dt: float, n: int, rho: float) -> tuple[np.ndarray, np.ndarray]:
     """:func:`cuetune.mda.mpc_model.aircraft_prediction`, cached like :func:`_model`."""
     return M.aircraft_prediction(_model_perception(dt), n, rho)
+
+
+@lru_cache(maxsize=8)
+def _predictor(source: str) -> Predictor:
+    """:func:`cuetune.mda.mpc_predict.load_predictor`, read once per file."""
+    return load_predictor(source)
 
 
 @lru_cache(maxsize=16)
@@ -217,10 +225,18 @@ class MpcController:
         self.H = h
         self.G = np.ascontiguousarray(cd.y_u.T * wy)         # Γ_yᵀ W, a perfect prediction
         self.F_x = wp(cd.y_u, wy, cd.y_x) + wp(cd.m_u, wm, cd.m_x)
-        rho = 1.0 if self.prediction == "hold" else float(np.exp(-self.dt / v["decay_s"]))
+        rho = 1.0 if self.prediction in ("hold", "fitted") else float(
+            np.exp(-self.dt / v["decay_s"]))
         psi_z, psi_w = _aircraft(self.dt, self.n, rho)
         self.F_z = wp(cd.y_u, wy, psi_z)
+        self.lp_gain = np.zeros(0)
+        if self.prediction == "fitted":
+            pred = _predictor(drive.settings["predictor"])
+            pred.check_horizon(self.dt, self.n, drive._where)
+            psi_w = M.stimulus_response(self.perc, pred.matrix(self.dt, self.n))
+            self.lp_gain = lowpass_gains(pred.taus, self.dt)
         self.F_w = wp(cd.y_u, wy, psi_w)
+        self.h = np.zeros(6 * (1 + self.lp_gain.size))
         self._no_z = np.zeros((self.n_u, 0))
         # perceived signal of level rest (absolute = deviation + this)
         s_lvl = np.array([0.0, 0.0, -self.g, 0.0, 0.0, 0.0])
@@ -282,12 +298,13 @@ class MpcController:
                             np.asarray(omega_dot, float), self.r_z, self.g, self.w)
         if self.k == 0:
             self.z[:] = self.perc.steady_state(self.w)
+        S.predictor_features(self.w, self.lp_gain, self.k == 0, self.h)
         q = np.empty(self.n_u)
         if future is not None:
             dev = (np.asarray(future, float) - self.y_level).reshape(-1)
             S.cost_vector(self.F_x, self.x, self._no_z, self.z[:0], self.G, dev, q)
         else:
-            S.cost_vector(self.F_x, self.x, self.F_z, self.z, self.F_w, self.w, q)
+            S.cost_vector(self.F_x, self.x, self.F_z, self.z, self.F_w, self.h, q)
         relin = self.k % self.relin_every == 0
         S.qp_vectors(self.x, q, self.cond.g_x, self.cond.g_u, self.env_lo, self.env_hi,
                      self.leg_lo, self.leg_hi, self.base, self.top, self.n_u, relin, self.A,
@@ -357,6 +374,12 @@ class MpcDrive(MotionDrive):
                               "0 <= margin < 0.5 (a fraction of each limit)")
         if st["relinearise_every"] < 1:
             raise TuningError(f"{self._where}: settings.relinearise_every must be >= 1")
+        if (st["prediction"] == "fitted") != bool(st["predictor"]):
+            raise TuningError(f"{self._where}: settings.predictor names the fitted predictor's "
+                              "file and goes with prediction = \"fitted\" (give both or "
+                              "neither)")
+        if st["predictor"]:
+            _predictor(st["predictor"])
 
     def controller(self, prep: K.Prepared) -> MpcController:
         """An :class:`MpcController` on the prepared record's platform and interval."""

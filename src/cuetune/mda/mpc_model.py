@@ -224,3 +224,23 @@ def aircraft_prediction(perc: Perception, n: int, rho: float) -> tuple[np.ndarra
         psi_w[6 * k:6 * k + 6] = perc.C @ pw + perc.D * scale
         pz, pw = perc.A @ pz, perc.A @ pw + perc.B * scale
     return psi_z, psi_w
+
+
+def stimulus_response(perc: Perception, p: np.ndarray) -> np.ndarray:
+    """The aircraft's perceived deviations over the horizon caused by each column of a
+    stacked stimulus ``p`` (``(n·6, m)``, sample-major), from a zero filter state: the map
+    ``Ψ_W P`` of a linear prediction ``Ŵ = P h`` (the state's part is ``Ψ_z z₀`` of
+    :func:`aircraft_prediction`).
+
+    Returns
+    -------
+    (n·6, m) array
+    """
+    n = p.shape[0] // 6
+    out = np.empty_like(p, dtype=float)
+    pz = np.zeros((NZ, p.shape[1]))
+    for k in range(n):
+        wk = p[6 * k:6 * k + 6]
+        out[6 * k:6 * k + 6] = perc.C @ pz + perc.D @ wk
+        pz = perc.A @ pz + perc.B @ wk
+    return out

@@ -332,3 +332,16 @@ def cost_vector(f_x: np.ndarray, x: np.ndarray, f_z: np.ndarray, z: np.ndarray,
         for j in range(w.size):
             s -= f_w[i, j] * w[j]
         out[i] = s
+
+
+@nb.njit(**_JIT)
+def predictor_features(w: np.ndarray, gains: np.ndarray, first: bool, h: np.ndarray) -> None:
+    """The fitted predictor's features in ``h`` (feature-major: ``w``, then each low-pass
+    ``s⁺ = α s + (1 − α) w``, started at ``w`` on the first sample;
+    :mod:`cuetune.mda.mpc_predict`). With no gains ``h`` is ``w`` (hold, decay)."""
+    h[0:6] = w
+    for i in range(gains.size):
+        a = gains[i]
+        for j in range(6):
+            o = 6 * (i + 1) + j
+            h[o] = w[j] if first else a * h[o] + (1.0 - a) * w[j]

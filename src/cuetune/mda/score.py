@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from .. import kernel as K
 from ..assess import (
@@ -171,5 +172,48 @@ def assess_drive(record: FlightRecord, drive: MotionDrive | str | Path,
                       axes_excluded=excluded)
 
 
-__all__ = ["assess_drive", "drive_trajectory", "evaluate", "leg_lengths",
+def _drive_rows(job: tuple[MotionDrive, FlightRecord, Platform | str]) -> dict[str, Any]:
+    """One (drive, record) row of :func:`drive_flight_table` (a worker's job)."""
+    from ..validation import flight_row
+
+    drive, rec, platform = job
+    plat = platform if isinstance(platform, Platform) else load_platform(platform)
+    prep = prepare_record(rec, plat)
+    sums, _ = trajectory_sums(drive_trajectory(drive, prep), prep)
+    return flight_row(drive.name, rec.name, summarise_sums(sums[None, :], prep))
+
+
+def drive_flight_table(drives: Sequence[MotionDrive | str | Path],
+                       records: Sequence[FlightRecord],
+                       platform: Platform | str = "heliflight-r", workers: int = 1
+                       ) -> pd.DataFrame:
+    """:func:`cuetune.validation.flight_table` for any family: one row per (drive, record),
+    the same columns, each record judged by the shared chain (Eqns 4-14, the envelope and the
+    stroke), all six axes.
+
+    Parameters
+    ----------
+    drives : drives, files or presets (:func:`cuetune.mda.registry.load_drive`)
+    records : the flights
+    platform : the platform (name or :class:`cuetune.platform.Platform`)
+    workers : int
+        Processes to run the (drive, record) pairs on (1: in this process).
+    """
+    if not records:
+        raise CuetuneError("no records to validate on")
+    loaded = [load_drive(d) for d in drives]
+    if not loaded:
+        raise CuetuneError("no drive to validate")
+    jobs = [(d, r, platform) for d in loaded for r in records]
+    if workers <= 1 or len(jobs) == 1:
+        rows = [_drive_rows(j) for j in jobs]
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, len(jobs))) as ex:
+            rows = list(ex.map(_drive_rows, jobs))
+    return pd.DataFrame(rows)
+
+
+__all__ = ["assess_drive", "drive_flight_table", "drive_trajectory", "evaluate", "leg_lengths",
            "trajectory_signals", "trajectory_sums"]

@@ -109,12 +109,16 @@ def validation_html(summary: pd.DataFrame, training: pd.DataFrame,
              "(flight)</th><th>worst envelope use [%] (limit, flight)</th></tr>"]
     tr = training.set_index("mts")
     for _, r in summary.iterrows():
-        t = tr.loc[r["mts"]]
+        if r["mts"] in tr.index:
+            t = tr.loc[r["mts"]]
+            trained = f"{_cell(t['vmpe_mean'], 2)} ± {_cell(t['vmpe_std'], 2)} ({t['flights']})"
+        else:  # a preset tuned outside this run
+            trained = "preset"
         bad = r["inside_share"] < INSIDE_SHARE_REQUIRED
         style = " style='color:#b00;font-weight:bold'" if bad else ""
         parts.append(
             f"<tr><td>{e(str(r['mts']))}</td>"
-            f"<td>{_cell(t['vmpe_mean'], 2)} ± {_cell(t['vmpe_std'], 2)} ({t['flights']})</td>"
+            f"<td>{trained}</td>"
             f"<td>{_cell(r['vmpe_mean'], 2)} ± {_cell(r['vmpe_std'], 2)} ({r['flights']})</td>"
             f"<td>{_cell(r['correlation_mean'], 3)}</td>"
             f"<td{style}>{r['inside_count']}/{r['flights']} "

@@ -1,0 +1,78 @@
+"""Make the tuned MPC preset: fit its aircraft-motion predictor on the demo's training flights,
+optionally tune its weights there, and write the preset and the predictor's CSV.
+
+    PYTHONPATH=src python scripts/tune_mpc.py --cache /tmp/mpc-demo-cache/campaign \
+        [--start heliflight-r-mpc] [--budget 0] [--out-dir src/cuetune/data/mda]
+
+The training flights are the demo's (:func:`cuetune.demo.demo_cases`: JSBSim AH-1S deck
+landings at 25, 35 and 45 kt, seeds 0-6), flown on the campaign engine and cached in
+``--cache`` (a rerun flies nothing). The predictor (:mod:`cuetune.mda.mpc_predict`) is fitted
+on all of them; ``--budget N`` then runs :func:`cuetune.mda.tune.optimise_drive` (CMA-ES and
+the compass polish, every limit at most 95 % used) for ``N`` evaluations on the first
+``--flights`` of them (each evaluation flies the MPC over whole records: about 2-5 CPU-s per
+flight). The demo's validation flights (seeds from 1000) are never used here.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from cuetune.assess import prepare_record
+from cuetune.campaign import fly_cases
+from cuetune.demo import demo_cases
+from cuetune.mda.mpc_predict import fit_predictor, save_predictor
+from cuetune.mda.registry import load_drive
+from cuetune.platform import load_platform
+
+NAME = "heliflight-r-mpc-tuned"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cache", type=Path, default=Path("/tmp/mpc-demo-cache/campaign"),
+                    help="campaign folder caching the flown training flights")
+    ap.add_argument("--start", default="heliflight-r-mpc", help="drive whose weights start")
+    ap.add_argument("--budget", type=int, default=0, help="optimise_drive evaluations (0: none)")
+    ap.add_argument("--flights", type=int, default=6,
+                    help="training flights the weights are tuned on (spread over the winds)")
+    ap.add_argument("--out-dir", type=Path, default=Path("src/cuetune/data/mda"))
+    ap.add_argument("--workers", type=int, default=None)
+    a = ap.parse_args()
+
+    train, _, _ = demo_cases(0)
+    recs = [r for r in fly_cases(train, out_dir=a.cache, workers=a.workers, on_failure="skip")
+            if r is not None]
+    plat = load_platform("heliflight-r")
+    pred = fit_predictor([prepare_record(r, plat) for r in recs], horizon_s=2.0)
+    pred_name = f"{NAME}-predictor.csv"
+    save_predictor(pred, a.out_dir / pred_name)
+    start = load_drive(a.start)
+    settings = {**start.settings, "prediction": "fitted", "predictor": pred_name}
+    drive = type(start)(start.values, name=NAME, bounds=None, settings=settings)
+    tuned = ""
+    if a.budget > 0:
+        from cuetune.mda.tune import optimise_drive
+
+        picked = recs[::max(1, len(recs) // a.flights)][:a.flights]
+        res = optimise_drive(picked, drive, plat, budget=a.budget, name=NAME)
+        drive = res.drive
+        tuned = (f" Weights then tuned by optimise_drive ({res.evaluations} evaluations, CMA-ES "
+                 f"and the compass polish, every limit at most 95 % used) on {len(picked)} of "
+                 f"them ({', '.join(r.name for r in picked)}): mean VMPE "
+                 f"{res.start_objective:.2f} -> {res.objective:.2f} %.")
+    names = ", ".join(sorted({r.name for r in recs}))
+    drive.description = (
+        f"Model predictive cueing for the Heliflight-R with the fitted aircraft-motion "
+        f"predictor ({pred_name}, cuetune.mda.mpc_predict: a causal direct multi-step linear "
+        f"predictor per axis from the current stimulus and its 0.1/0.3/1/3-s low-passes, "
+        f"least squares) fitted on the demo's {len(recs)} training flights (JSBSim AH-1S deck "
+        f"landings, 25/35/45 kt, seeds 0-6: {names}); weights from {a.start}.{tuned} Made by "
+        f"`PYTHONPATH=src python scripts/tune_mpc.py --budget {a.budget} --flights "
+        f"{a.flights}`; never saw the demo's validation flights (seeds 1000-1003).")
+    path = drive.save(a.out_dir / f"{NAME}.toml")
+    print(f"wrote {path} and {a.out_dir / pred_name}")
+
+
+if __name__ == "__main__":
+    main()
