@@ -61,13 +61,12 @@ def main() -> None:
                  f"and the compass polish, every limit at most 95 % used) on {len(picked)} of "
                  f"them ({', '.join(r.name for r in picked)}): mean VMPE "
                  f"{res.start_objective:.2f} -> {res.objective:.2f} %.")
-    names = ", ".join(sorted({r.name for r in recs}))
     drive.description = (
         f"Model predictive cueing for the Heliflight-R with the fitted aircraft-motion "
         f"predictor ({pred_name}, cuetune.mda.mpc_predict: a causal direct multi-step linear "
         f"predictor per axis from the current stimulus and its 0.1/0.3/1/3-s low-passes, "
         f"least squares) fitted on the demo's {len(recs)} training flights (JSBSim AH-1S deck "
-        f"landings, 25/35/45 kt, seeds 0-6: {names}); weights from {a.start}.{tuned} Made by "
+        f"landings, 25/35/45 kt, seeds 0-6); weights from {a.start}.{tuned} Made by "
         f"`PYTHONPATH=src python scripts/tune_mpc.py --budget {a.budget} --flights "
         f"{a.flights}`; never saw the demo's validation flights (seeds 1000-1003).")
     path = drive.save(a.out_dir / f"{NAME}.toml")

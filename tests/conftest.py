@@ -53,14 +53,15 @@ def small_demo(tmp_path_factory: pytest.TempPathFactory):
 
     One training seed per training wind, one calibration and one validation seed per
     validation wind (13 deck landings on a real 2-worker LocalCluster), a 200-evaluation
-    ladder; returns the
+    ladder, the LQ-optimal preset beside it (the demo's MPC costs ~2 CPU-s a flight); returns
+    the
     :class:`cuetune.demo.DemoResult` (its folder is ``result.report.parent.parent``).
     """
     from cuetune.demo import run_demo
 
     out = tmp_path_factory.mktemp("demo") / "demo-out"
     return run_demo(out, budget=200, train_seeds=1, validation_seeds=1, calibration_seeds=1,
-                    workers=2)
+                    workers=2, drives=("heliflight-r-optimal",))
 
 
 @pytest.fixture(scope="session")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -16,6 +17,7 @@ from cuetune.demo import (
     demo_cases,
 )
 from cuetune.errors import CuetuneError
+from cuetune.mda.score import assess_drive
 from cuetune.validation import flight_table
 
 
@@ -42,15 +44,21 @@ def test_demo_reports_validation_flights(small_demo) -> None:
     assert not train_names & val_names
     # the headline is the validation flights' numbers, recomputed here independently per wind
     head = res.headline()
-    assert list(head.index) == ["benign", "intermediate", "responsive", "optimised"]
+    rungs = ["benign", "intermediate", "responsive", "optimised"]
+    assert list(head.index) == [*rungs, "heliflight-r-optimal"]
     table = flight_table(res.study.mts, res.validation_records)
     for rec in res.validation_records:
         w = rec.meta["wind_kt"]
         row = table[(table["record"] == rec.name) & (table["mts"] == "optimised")]
         assert head.loc["optimised", f"{w:g} kt"] == row["vmpe_nrmse_percent"].iloc[0]
+        # the family preset's cell, recomputed by the assessment of any family
+        a = assess_drive(rec, "heliflight-r-optimal", signals=False)
+        assert head.loc["heliflight-r-optimal", f"{w:g} kt"] == pytest.approx(
+            a.summary["vmpe_nrmse_percent"], rel=1e-12)
     inside = table.groupby("mts")["within_limits"].sum()
-    for m in head.index:
+    for m in rungs:
         assert head.loc[m, "inside limits"] == f"{inside[m]}/{len(res.validation_records)}"
+    assert np.isnan(head.loc["heliflight-r-optimal", "training mean"])  # tuned elsewhere
     # the study's figures are of validation flights, not training ones
     assert {r.name for r in res.study.records} <= val_names
     # the report carries the validation section, the envelope figure and the bounds
@@ -60,10 +68,12 @@ def test_demo_reports_validation_flights(small_demo) -> None:
     assert (res.report.parent / "figures" / "fidelity_envelope.png").is_file()
     saved = json.loads((res.report.parent / "validation.json").read_text())
     assert saved["mts"]["optimised"]["validation"]["flights"] == 5
-    assert [c["mts"] for c in saved["calibration"]] == list(head.index)
+    assert saved["mts"]["heliflight-r-optimal"]["training"] is None
+    assert saved["mts"]["heliflight-r-optimal"]["validation"]["flights"] == 5
+    assert [c["mts"] for c in saved["calibration"]] == rungs
     assert "numba" in saved["versions"]
     flights = pd.read_csv(res.report.parent / "validation_flights.csv")
-    assert len(flights) == 4 * 5
+    assert len(flights) == 5 * 5
     # the flights are cached in the campaign folder and copied under readable names
     assert len(list((out / "campaign" / "flights").glob("*.parquet"))) == 13
     assert sorted(p.stem for p in (out / "records" / "validation").glob("*.parquet")) == \
