@@ -125,3 +125,28 @@ def test_predictor_file_round_trip_and_errors(tmp_path) -> None:
     with pytest.raises(TuningError, match="fitted over 0.1 s"):
         MpcDrive(settings={"prediction": "fitted", "predictor": str(tmp_path / "p.csv")}
                  ).trajectory(prepare_record(multisine_record(1.0, seed=1), PLATFORM))
+
+
+def test_fitted_controller_is_the_perfect_one_fed_the_explicit_prediction(tmp_path) -> None:
+    """End to end: the fitted controller equals the ``"perfect"`` one fed, at every sample,
+    the perceived future computed independently (scipy's dlsim from the aircraft's filter
+    state over the stimulus written out from the coefficients and the record's features)."""
+    rng = np.random.default_rng(11)
+    n_h = 201
+    coef = 0.3 * rng.normal(size=(n_h, 6, 3))
+    coef[:, :, 0] += 1.0
+    taus = (0.2, 1.0)
+    path = _predictor_file(tmp_path, coef, taus)
+    prep = prepare_record(multisine_record(1.5, seed=6), PLATFORM)
+    fitted = MpcDrive(settings={"prediction": "fitted", "predictor": path}).controller(prep)
+    perfect = MpcDrive(settings={"prediction": "perfect"}).controller(prep)
+    perc = fitted.perc
+    feats = P.features(P.stimulus(prep), taus, prep.dt)
+    inp = prep.inputs
+    for k in range(prep.n):
+        z = perc.steady_state(P.stimulus(prep)[0]) if k == 0 else fitted.z.copy()
+        w_hat = np.einsum("jaf,fa->ja", coef[:fitted.n], feats[k])
+        _, y, _ = dlsim((perc.A, perc.B, perc.C, perc.D, prep.dt), w_hat, x0=z)
+        a = fitted.step(inp[k, 0:3], inp[k, 3:6], inp[k, 6:9])
+        b = perfect.step(inp[k, 0:3], inp[k, 3:6], inp[k, 6:9], future=y + fitted.y_level)
+        np.testing.assert_allclose(a, b, atol=1e-8, err_msg=f"sample {k}")
