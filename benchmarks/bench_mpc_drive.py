@@ -74,17 +74,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--scale", type=float, default=2.0)
     ap.add_argument("--no-fifo", action="store_true")
+    ap.add_argument("--drive", default=None,
+                    help="MPC file or preset (default: the family's defaults)")
     args = ap.parse_args(argv)
     from physics_util import PLATFORM, multisine_record
 
     from cuetune.drive.engine import Engine
     from cuetune.drive.mda_engine import MdaEngine
     from cuetune.mda.mpc import MpcDrive
+    from cuetune.mda.registry import load_drive
     from cuetune.tuning import load_mts
 
     rec = multisine_record(args.seconds + 5.0, seed=3, scale=args.scale)
     r_p = [1.295, 0.0, -0.279]
-    mpc = MdaEngine(MpcDrive(), PLATFORM, r_p, 100.0)
+    mpc = MdaEngine(load_drive(args.drive) if args.drive else MpcDrive(), PLATFORM, r_p, 100.0)
     for _ in range(3):  # compile outside the timed run
         mpc.step(rec.f_cg[0], rec.omega[0], rec.omega_dot[0])
     mpc.reset()

@@ -1,7 +1,7 @@
 """Make the tuned MPC preset: fit its aircraft-motion predictor on the demo's training flights,
 optionally tune its weights there, and write the preset and the predictor's CSV.
 
-    PYTHONPATH=src python scripts/tune_mpc.py --cache /tmp/mpc-demo-cache/campaign \
+    PYTHONPATH=src python scripts/tune_mpc.py --cache demo-out/campaign [--horizon 3] \
         [--start heliflight-r-mpc] [--budget 0] [--out-dir src/cuetune/data/mda]
 
 The training flights are the demo's (:func:`cuetune.demo.demo_cases`: JSBSim AH-1S deck
@@ -36,6 +36,8 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=0, help="optimise_drive evaluations (0: none)")
     ap.add_argument("--flights", type=int, default=6,
                     help="training flights the weights are tuned on (spread over the winds)")
+    ap.add_argument("--horizon", type=float, default=3.0,
+                    help="the MPC's horizon and the predictor's [s]")
     ap.add_argument("--out-dir", type=Path, default=Path("src/cuetune/data/mda"))
     ap.add_argument("--workers", type=int, default=None)
     a = ap.parse_args()
@@ -44,11 +46,12 @@ def main() -> None:
     recs = [r for r in fly_cases(train, out_dir=a.cache, workers=a.workers, on_failure="skip")
             if r is not None]
     plat = load_platform("heliflight-r")
-    pred = fit_predictor([prepare_record(r, plat) for r in recs], horizon_s=2.0)
+    pred = fit_predictor([prepare_record(r, plat) for r in recs], horizon_s=a.horizon)
     pred_name = f"{NAME}-predictor.csv"
     save_predictor(pred, a.out_dir / pred_name)
     start = load_drive(a.start)
-    settings = {**start.settings, "prediction": "fitted", "predictor": pred_name}
+    settings = {**start.settings, "prediction": "fitted", "predictor": pred_name,
+                "horizon_s": a.horizon}
     drive = type(start)(start.values, name=NAME, bounds=None, settings=settings)
     tuned = ""
     if a.budget > 0:
@@ -66,9 +69,11 @@ def main() -> None:
         f"predictor ({pred_name}, cuetune.mda.mpc_predict: a causal direct multi-step linear "
         f"predictor per axis from the current stimulus and its 0.1/0.3/1/3-s low-passes, "
         f"least squares) fitted on the demo's {len(recs)} training flights (JSBSim AH-1S deck "
-        f"landings, 25/35/45 kt, seeds 0-6); weights from {a.start}.{tuned} Made by "
-        f"`PYTHONPATH=src python scripts/tune_mpc.py --budget {a.budget} --flights "
-        f"{a.flights}`; never saw the demo's validation flights (seeds 1000-1003).")
+        f"landings, 25/35/45 kt, seeds 0-6); horizon {a.horizon:g} s in "
+        f"{settings['n_blocks']} blocks; weights from {a.start}.{tuned} Made by "
+        f"`PYTHONPATH=src python scripts/tune_mpc.py --horizon {a.horizon:g} --budget "
+        f"{a.budget} --flights {a.flights}`; never saw the demo's validation flights "
+        f"(seeds 1000-1003).")
     path = drive.save(a.out_dir / f"{NAME}.toml")
     print(f"wrote {path} and {a.out_dir / pred_name}")
 
