@@ -18,8 +18,9 @@ double integrators, the head's stimulus linearised about neutral (tilt coordinat
 gravity component of pitch and roll), the vestibular filters discretised as the kernel does.
 The aircraft's motion over the horizon is predicted (``prediction``): ``"hold"`` keeps the
 current stimulus, ``"decay"`` lets it decay exponentially (time constant ``decay_s``) towards
-level unaccelerated flight, ``"perfect"`` takes the record's own future (offline only: a
-reference, not causal).
+level unaccelerated flight, ``"fitted"`` applies a linear predictor fitted on training records
+to the stimulus' recent past (:mod:`cuetune.mda.mpc_predict`, its file ``settings.predictor``;
+causal), ``"perfect"`` takes the record's own future (offline only: a reference, not causal).
 
 The QP (``6 n_blocks`` variables) is built once: its Hessian is constant; per step only the
 cost vector, the bounds and (``relinearise_every``) the stroke rows change; it is solved by
