@@ -150,3 +150,24 @@ def test_fitted_controller_is_the_perfect_one_fed_the_explicit_prediction(tmp_pa
         a = fitted.step(inp[k, 0:3], inp[k, 3:6], inp[k, 6:9])
         b = perfect.step(inp[k, 0:3], inp[k, 3:6], inp[k, 6:9], future=y + fitted.y_level)
         np.testing.assert_allclose(a, b, atol=1e-8, err_msg=f"sample {k}")
+
+
+def test_a_relative_predictor_path_is_the_file_beside_the_drive_file(tmp_path, monkeypatch
+                                                                       ) -> None:
+    """``settings.predictor = "p.csv"`` in ``dir/mpc.toml`` is ``dir/p.csv`` wherever the
+    command runs (another ``p.csv`` in the working directory is not taken)."""
+    from cuetune.mda import load_drive
+
+    folder = tmp_path / "drives"
+    folder.mkdir()
+    mine = np.random.default_rng(1).normal(size=(11, 6, 3))
+    _predictor_file(folder, mine)
+    (folder / "mpc.toml").write_text(
+        'family = "mpc"\n[settings]\nprediction = "fitted"\npredictor = "p.csv"\n')
+    elsewhere = tmp_path / "cwd"
+    elsewhere.mkdir()
+    _predictor_file(elsewhere, np.zeros((11, 6, 3)))  # a decoy in the working directory
+    monkeypatch.chdir(elsewhere)
+    drive = load_drive(folder / "mpc.toml")
+    np.testing.assert_allclose(P.load_predictor(drive.settings["predictor"]).coef, mine,
+                               rtol=1e-8)

@@ -118,7 +118,21 @@ def load_drive(source: str | Path | Any) -> MotionDrive:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise TuningError(f"{where}: not valid TOML ({exc})") from None
+    if path.is_file():
+        data = _settings_beside(data, path.parent)
     return drive_from_dict(data, where, name)
+
+
+def _settings_beside(data: dict, folder: Path) -> dict:
+    """A string setting naming a file by a relative path (an MPC's ``predictor``, an adaptive
+    washout's ``mts``) means the file beside the drive file, as an include would, wherever the
+    command runs: such a path is made absolute when that file exists there."""
+    settings = data.get("settings")
+    if not isinstance(settings, dict):
+        return data
+    fixed = {k: str(folder / v) if isinstance(v, str) and v and not Path(v).is_absolute()
+             and (folder / v).is_file() else v for k, v in settings.items()}
+    return {**data, "settings": fixed}
 
 
 def load_mts_or_drive(source: str | Path | Any) -> Any:
