@@ -451,3 +451,23 @@ def test_example_campaign_plans_the_cases_it_says() -> None:
     assert (scen.count("deck-landing"), scen.count("hover")) == (15, 6)
     assert len(plan.assessments) == 15 * 2 + 6
     assert spec.groups[0].optimise is not None and spec.groups[0].optimise.budget == 400
+
+
+def test_a_drive_whose_predictor_file_changes_hashes_anew(tmp_path) -> None:
+    """An MPC's ``settings.predictor`` names a file: the same path with other contents is a
+    changed drive (its cases must be assessed again), the same contents the same drive."""
+    import numpy as np
+
+    from cuetune.campaign.cases import mts_hash
+    from cuetune.mda import load_drive
+    from cuetune.mda.mpc_predict import Predictor, save_predictor
+
+    def drive_with(coef: np.ndarray):
+        save_predictor(Predictor((0.2, 1.0), 0.01, coef), tmp_path / "p.csv")
+        (tmp_path / "mpc.toml").write_text(
+            'family = "mpc"\n[settings]\nprediction = "fitted"\npredictor = "p.csv"\n')
+        return mts_hash(load_drive(tmp_path / "mpc.toml"))
+
+    first = drive_with(np.ones((11, 6, 3)))
+    assert drive_with(np.ones((11, 6, 3))) == first
+    assert drive_with(np.full((11, 6, 3), 0.5)) != first

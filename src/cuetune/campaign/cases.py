@@ -20,6 +20,7 @@ import json
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -73,15 +74,27 @@ def mts_hash(mts: Assessed) -> str:
     """Content hash of an MTS: every setting and its name (which the results show).
 
     A drive of another family (:mod:`cuetune.mda`) hashes its family, name, parameters and
-    settings (not its search bounds, which do not change an assessment). A CWA drive hashes
+    settings, with the content of any file a setting names (not its search bounds, which do
+    not change an assessment). A CWA drive hashes
     as its MTS, so that a CWA's hash is the same however it was loaded.
     """
     if isinstance(mts, MotionDrive):
         if mts.FAMILY == "cwa":
             return content_hash("mts", mts.mts)  # type: ignore[attr-defined]
         return content_hash("mda", {"family": mts.FAMILY, "name": mts.name,
-                                    "parameters": mts.values, "settings": mts.settings})
+                                    "parameters": mts.values, "settings": mts.settings,
+                                    "files": _setting_files(mts.settings)})
     return content_hash("mts", mts)
+
+
+def _setting_files(settings: dict[str, Any]) -> dict[str, str]:
+    """SHA-256 of every file a drive's settings name by path (an MPC's fitted predictor): a
+    file refitted under the same name is a changed drive."""
+    out = {}
+    for key, value in settings.items():
+        if isinstance(value, str) and value and Path(value).is_file():
+            out[key] = hashlib.sha256(Path(value).read_bytes()).hexdigest()
+    return out
 
 
 def platform_hash(platform: Platform) -> str:
