@@ -15,14 +15,23 @@ not (``CPU s/wall s`` says how many cores the run really got).
 Two costs bound the ratio and are printed: the client's CPU per flight (``client CPU
 s/flight``: receiving the results, writing the parts, and the Dask scheduler, which a
 LocalCluster runs in the client; it shares the 2 cores with the workers), and the extra CPU of
-a process's first flight (``first flight extra``, measured in a fresh process: per-process
-caches of the scenario, e.g. the rate-derivative identification and the turbulence spectra,
-that every worker fills once). With ``n`` flights of ``T`` CPU s each and a first-flight
-extra ``W``, 2 workers can reach at most ``(W + n T) / (W + n T / 2)`` of one worker.
+a process's first flight (``first flight extra``, measured in a fresh process: the
+rate-derivative identification and the turbulence spectra that a process computes once per
+condition). With ``n`` flights of ``T`` CPU s each and a first-flight extra ``W``, 2 workers
+can reach at most ``(W + n T) / (W + n T / 2)`` of one worker. Those two are kept in the disk
+cache (:mod:`cuetune.diskcache`), which the benchmark points at a fresh folder of its own and
+fills first with one flight in another process (``--cold``: it does not, and every process,
+the serial one too, computes them); the first flight's extra is printed without the cache and
+with it.
+
+``--repeat N`` runs the 1- and 2-worker clusters N times each, alternately, and prints the
+ratio of the best and of the median flights/s: on a shared machine the best is the least
+disturbed.
 
 Usage::
 
-    python benchmarks/bench_campaign.py [--flights 8] [--duration 30] [--deck] [--json]
+    python benchmarks/bench_campaign.py [--flights 8] [--duration 30] [--repeat 1] [--cold]
+                                        [--deck] [--json]
 """
 
 from __future__ import annotations
@@ -30,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -57,12 +67,13 @@ def _run(spec, workers: int | None, tmp: Path) -> dict:
                 eng.client.run(lambda dask_worker: getattr(dask_worker,
                                                            "cuetune_warm_up_s", None)))
         cpu0, client0 = _cpu(eng), time.process_time()
-        res = run_campaign(spec, tmp / f"w{workers}", engine=eng)
+        res = run_campaign(spec, tmp / f"w{workers}-{len(list(tmp.iterdir()))}", engine=eng)
         cpu_s = _cpu(eng) - cpu0
         client_s = time.process_time() - client0
         rss = ([_rss_mb()] if workers is None else list(eng.client.run(_rss_mb).values()))
     assert res.complete and res.flown == len(spec.groups[0].seed_list)
     return {"workers": workers or 0, "flights": res.flown, "seconds": res.seconds,
+            "load_average": os.getloadavg()[0],
             "flights_per_s": res.flown / res.seconds, "start_s": start_s,
             "warm_up_s": sorted(v for v in warm.values() if v is not None),
             "peak_rss_mb": max(rss), "cpu_s": cpu_s,
@@ -85,14 +96,16 @@ print(json.dumps(cpu))
 """
 
 
-def _first_flight(duration_s: float) -> dict:
-    """CPU s of a fresh process's first three hovers (after the warm-up): the first one's
-    extra over the later ones is what every worker pays once."""
+def _first_flight(duration_s: float, cache: str) -> dict:
+    """CPU s of a fresh process's first three hovers (after the warm-up), with the disk cache
+    ``cache`` (``off``: none): the first one's extra over the later ones is what every worker
+    pays once."""
     import subprocess
     import sys
 
+    env = {**os.environ, "CUETUNE_CACHE_DIR": cache, "CUETUNE_THREADS": "1"}
     out = subprocess.run([sys.executable, "-c", _FIRST_FLIGHT, str(duration_s)],
-                         capture_output=True, text=True, check=True)
+                         capture_output=True, text=True, check=True, env=env)
     cpu = json.loads(out.stdout.strip().splitlines()[-1])
     later = min(cpu[1:])
     return {"first_flight_cpu_s": cpu[0], "later_flight_cpu_s": later,
@@ -138,6 +151,11 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--deck", action="store_true")
     ap.add_argument("--deck-only", action="store_true", help="only the deck-landing costs")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="runs of the 1- and 2-worker clusters each (alternately)")
+    ap.add_argument("--cold", action="store_true",
+                    help="do not fill the disk cache first (every process computes the "
+                    "per-condition identification and spectra)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if args.deck_only:
@@ -152,16 +170,30 @@ def main() -> None:
     spec = _spec(args.flights, args.duration)
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory() as d:
-        rows = [_run(spec, w, Path(d)) for w in (None, 1, 2)]
+        cache = Path(d) / "cache"
+        os.environ["CUETUNE_CACHE_DIR"] = str(cache)  # the workers inherit it
+        if not args.cold:
+            _first_flight(args.duration, str(cache))  # fills the cache in another process
+        runs = Path(d) / "runs"
+        runs.mkdir()
+        rows = [_run(spec, None, runs)]
+        for _ in range(args.repeat):
+            rows += [_run(spec, 1, runs), _run(spec, 2, runs)]
+        first = _first_flight(args.duration, "off")
+        warm = _first_flight(args.duration, str(cache))
     load_after = os.getloadavg()
-    by = {r["workers"]: r for r in rows}
-    first = _first_flight(args.duration)
+    fps = {w: [r["flights_per_s"] for r in rows if r["workers"] == w] for w in (0, 1, 2)}
     n, t, w = args.flights, first["later_flight_cpu_s"], first["first_flight_extra_cpu_s"]
+    w_warm = 0.0 if args.cold else max(0.0, warm["first_flight_extra_cpu_s"])
     out = {"flights": args.flights, "duration_s": args.duration, "runs": rows,
-           "ratio_2_vs_1": by[2]["flights_per_s"] / by[1]["flights_per_s"],
-           "ratio_1_vs_serial": by[1]["flights_per_s"] / by[0]["flights_per_s"],
+           "cold_cache": args.cold, "repeat": args.repeat,
+           "ratio_2_vs_1": max(fps[2]) / max(fps[1]),
+           "ratio_2_vs_1_median": statistics.median(fps[2]) / statistics.median(fps[1]),
+           "ratio_1_vs_serial": max(fps[1]) / fps[0][0],
            "cores": os.cpu_count(), "load_before": load_before, "load_after": load_after,
-           **first, "ratio_bound_first_flight": (w + n * t) / (w + n * t / 2)}
+           **first, "first_flight_extra_cached_cpu_s": warm["first_flight_extra_cpu_s"],
+           "ratio_bound_first_flight": (w + n * t) / (w + n * t / 2),
+           "ratio_bound_first_flight_cached": (w_warm + n * t) / (w_warm + n * t / 2)}
     if args.deck:
         out.update(_deck_costs())
     if args.json:
@@ -171,7 +203,7 @@ def main() -> None:
           f"load average {load_before[0]:.1f} before, {load_after[0]:.1f} after")
     print(f"{'engine':>10s} {'flights/s':>10s} {'s/flight':>9s} {'start s':>8s} "
           f"{'warm-up s':>14s} {'peak RSS MB':>12s} {'CPU s/flight':>13s} "
-          f"{'CPU s/wall s':>13s} {'client CPU s/flight':>20s}")
+          f"{'CPU s/wall s':>13s} {'client CPU s/flight':>20s} {'load':>6s}")
     for r in rows:
         name = "serial" if r["workers"] == 0 else f"{r['workers']} worker" + "s" * (
             r["workers"] > 1)
@@ -179,13 +211,18 @@ def main() -> None:
         print(f"{name:>10s} {r['flights_per_s']:10.3f} {1 / r['flights_per_s']:9.2f} "
               f"{r['start_s']:8.1f} {warm:>14s} {r['peak_rss_mb']:12.0f} "
               f"{r['cpu_s_per_flight']:13.2f} {r['parallelism']:13.2f} "
-              f"{r['client_cpu_s_per_flight']:20.3f}")
-    print(f"2 workers / 1 worker: {out['ratio_2_vs_1']:.2f} (target >= 1.7); "
-          f"1 worker / serial: {out['ratio_1_vs_serial']:.2f}")
-    print(f"first flight of a process: {out['first_flight_cpu_s']:.2f} CPU s, later ones "
-          f"{out['later_flight_cpu_s']:.2f} (extra {out['first_flight_extra_cpu_s']:.2f} per "
-          f"worker): 2 workers at most {out['ratio_bound_first_flight']:.2f}x one worker "
-          f"for {args.flights} flights")
+              f"{r['client_cpu_s_per_flight']:20.3f} {r['load_average']:6.1f}")
+    best = " (best of each)" if args.repeat > 1 else ""
+    print(f"2 workers / 1 worker: {out['ratio_2_vs_1']:.2f}{best} (target >= 1.7)"
+          + (f", {out['ratio_2_vs_1_median']:.2f} (medians)" if args.repeat > 1 else "")
+          + f"; 1 worker / serial: {out['ratio_1_vs_serial']:.2f}")
+    print(f"first flight of a process: {out['first_flight_cpu_s']:.2f} CPU s without the disk "
+          f"cache, later ones {out['later_flight_cpu_s']:.2f} (extra "
+          f"{out['first_flight_extra_cpu_s']:.2f} per worker: 2 workers at most "
+          f"{out['ratio_bound_first_flight']:.2f}x one worker for {args.flights} flights); "
+          f"with the cache filled the extra is {out['first_flight_extra_cached_cpu_s']:.2f} "
+          f"(at most {out['ratio_bound_first_flight_cached']:.2f}x)"
+          + (" [--cold: these runs computed it]" if args.cold else ""))
     if args.deck:
         print(f"deck landing ({out['deck_landing_record_s']:.0f} s record): flown in "
               f"{out['deck_landing_fly_s']:.2f} s ({out['deck_landing_fly_cpu_s']:.2f} CPU s), "

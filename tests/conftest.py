@@ -12,6 +12,29 @@ import pytest
 G0 = 9.80665
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """The disk cache (:mod:`cuetune.diskcache`) in a folder of this session, not the user's
+    ``~/.cache``: the tests neither read entries left by other code nor leave any (the worker
+    processes the tests start inherit the variable)."""
+    import os
+    import tempfile
+
+    if "CUETUNE_CACHE_DIR" not in os.environ:
+        folder = tempfile.mkdtemp(prefix="cuetune-test-cache-")
+        os.environ["CUETUNE_CACHE_DIR"] = folder
+        config._cuetune_cache_dir = folder  # type: ignore[attr-defined]
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    import os
+    import shutil
+
+    folder = getattr(config, "_cuetune_cache_dir", None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop("CUETUNE_CACHE_DIR", None)
+
+
 def tiny_record_frame(duration_s: float = 3.0, rate_hz: float = 100.0) -> pd.DataFrame:
     """A smooth, physically plausible record in SI with canonical headers.
 

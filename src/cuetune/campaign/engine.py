@@ -28,6 +28,25 @@ from ..errors import CuetuneError
 #: how long to wait for a running scheduler to answer [s]
 CONNECT_TIMEOUT_S = 10.0
 
+#: Dask settings of the LocalCluster (its scheduler and nannies run in this process, its
+#: workers get them from their nanny), none of which changes a result. Dask's defaults wake
+#: every server up 50 times a second (``tick``), read its memory 10 times (``memory``) and the
+#: system's counters twice (``system-monitor``), and sample each worker's stacks every 10 ms
+#: (``profile``, in the worker's event loop, taking the GIL from the flight 100 times a second):
+#: on this machine, with nothing to do, 3.4 % of a core in the client and 2.0 % in each worker
+#: (3.5 % with the profiler), 0.9 % and 0.35 % with these (``benchmarks/bench_campaign.py``,
+#: docs/campaign.md). A blocked event loop is then noticed within a second, not 20 ms, and a
+#: worker's memory is checked every second. ``MALLOC_TRIM_THRESHOLD_``, which Dask sets to
+#: 64 kB before it spawns a worker, is left unset, as in any other process: with it, glibc
+#: hands freed memory back at once, and a hover took about 3,000 page faults instead of 900.
+LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.worker.profile.enabled": False,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
+
 
 def warm_up() -> float:
     """Load the kernel (numba's on-disk cache, compiling only if it is missing) and JSBSim's
@@ -135,16 +154,22 @@ class Engine:
         from distributed import Client, LocalCluster
 
         if self.scheduler is None:
+            import dask
+
             n = int(self.n_workers or os.cpu_count() or 1)
-            self.cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=":0",  # a free port: no clash with a running cluster
-                silence_logs=logging.ERROR,
-                # one numba thread and one kernel thread (cuetune.kernel.THREADS) per
-                # worker: the workers are the parallelism (an optimisation group's batches
-                # would otherwise run two kernel threads in each of the workers)
-                env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
-                     "CUETUNE_THREADS": "1"})
+            # the scheduler and the nannies read it when they are made, and the nannies pass
+            # it on to the workers (also to those they restart); a running cluster keeps its
+            # owner's settings
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                self.cluster = LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=":0",  # a free port: no clash with a running cluster
+                    silence_logs=logging.ERROR,
+                    # one numba thread and one kernel thread (cuetune.kernel.THREADS) per
+                    # worker: the workers are the parallelism (an optimisation group's batches
+                    # would otherwise run two kernel threads in each of the workers)
+                    env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                         "CUETUNE_THREADS": "1"})
             self.client = Client(self.cluster, timeout=self.timeout_s)
         else:
             address = str(self.scheduler)

@@ -4,10 +4,12 @@ the settled calm hover of :func:`settled_hover`."""
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..diskcache import cached_arrays
 from ..errors import ScenarioError
 from . import rotational
 from .fdm import (
@@ -56,8 +58,29 @@ def settled_hover(wind_kt: float, rate_hz: float, copies: int = 1,
     return fdms
 
 
+#: the files the identification's result depends on (the disk cache's fingerprint)
+SOURCES = tuple(sorted(Path(__file__).parent.glob("*.py")))
+_FIELDS = ("moment", "gust", "flapping", "flapping_gust")
+
+
 @functools.lru_cache(maxsize=32)
 def rate_derivatives(wind_kt: float, rate_hz: float = 100.0) -> rotational.RateDerivatives:
+    """:func:`identify_rate_derivatives`, once per process and condition, and read from the
+    disk cache (:mod:`cuetune.diskcache`) when another process has identified them (the same
+    bits: a flight is bit-identical either way)."""
+
+    def compute() -> dict[str, np.ndarray]:
+        d = identify_rate_derivatives(wind_kt, rate_hz)
+        return {**{f: getattr(d, f) for f in _FIELDS}, "wind_kt": np.array(d.wind_kt)}
+
+    got = cached_arrays("rate_derivatives", {"wind_kt": float(wind_kt),
+                                             "rate_hz": float(rate_hz)}, SOURCES, compute)
+    return rotational.RateDerivatives(**{f: got[f] for f in _FIELDS},
+                                      wind_kt=float(got["wind_kt"]))
+
+
+def identify_rate_derivatives(wind_kt: float,
+                              rate_hz: float = 100.0) -> rotational.RateDerivatives:
     """The AH-1S's aerodynamic rate derivatives in a calm hover in a ``wind_kt`` headwind.
 
     Identified by perturbation (:mod:`cuetune.scenarios.rotational`): four copies of the same

@@ -68,6 +68,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..diskcache import cached_arrays
 from ..errors import ScenarioError
 
 FT = 0.3048
@@ -125,6 +126,14 @@ _K2 = np.concatenate([[0.0], np.logspace(-4.0, 4.0, 3000)])
 
 @functools.lru_cache(maxsize=256)
 def _dimensionless_spectra(rho: float, kappa1: tuple[float, ...]) -> dict[str, np.ndarray]:
+    """:func:`_integrate_spectra`, once per process and input, and read from the disk cache
+    (:mod:`cuetune.diskcache`) when another process has integrated them (the same bits)."""
+    return cached_arrays("dimensionless_spectra",
+                         {"rho": float(rho), "kappa1": [float(k) for k in kappa1]},
+                         (__file__,), lambda: _integrate_spectra(rho, kappa1))
+
+
+def _integrate_spectra(rho: float, kappa1: tuple[float, ...]) -> dict[str, np.ndarray]:
     """Two-sided 1-D spectra per unit ``k1`` for ``sigma = L = 1`` and disc radius ``rho = R/L``.
 
     Keys: ``uu, vv, ww`` (disc averages), ``pp`` (``dw/dy``), ``qq`` (``dw/dx``), ``rr``
