@@ -20,6 +20,7 @@ that cannot be written is skipped (the result is computed and returned, as witho
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -51,6 +52,7 @@ def cache_dir() -> Path | None:
     return Path(base) / "cuetune"
 
 
+@functools.cache
 def _package_version(name: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
 

@@ -49,8 +49,8 @@ LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
 
 
 def warm_up() -> float:
-    """Load the kernel (numba's on-disk cache, compiling only if it is missing) and JSBSim's
-    Python module in this process; returns the seconds it took."""
+    """Load the kernel (numba's on-disk cache, compiling only if it is missing), JSBSim's
+    Python module and the scenarios' modules in this process; returns the seconds it took."""
     import time
 
     t0 = time.perf_counter()
@@ -58,6 +58,7 @@ def warm_up() -> float:
     import numpy as np
 
     from .. import kernel as K
+    from .. import scenarios  # noqa: F401 - the flights' modules (imported, not run)
     from ..assess import prepare_record
     from ..platform import load_platform
     from ..records import FlightRecord
