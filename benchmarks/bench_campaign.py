@@ -112,6 +112,16 @@ def _first_flight(duration_s: float, cache: str) -> dict:
             "first_flight_extra_cpu_s": cpu[0] - later}
 
 
+def _autogroup() -> bool:
+    """Whether the kernel shares the CPU between sessions rather than processes (Linux's
+    ``sched_autogroup``): then this benchmark's workers, all in one session, together get one
+    session's share while other sessions are busy, however many cores the machine has."""
+    try:
+        return Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip() == "1"
+    except OSError:
+        return False
+
+
 def _cpu(eng: Engine) -> float:
     """CPU seconds used so far by the processes that fly: this one, or every worker."""
     if eng.serial:
@@ -191,7 +201,8 @@ def main() -> None:
            "ratio_2_vs_1_median": statistics.median(fps[2]) / statistics.median(fps[1]),
            "ratio_1_vs_serial": max(fps[1]) / fps[0][0],
            "cores": os.cpu_count(), "load_before": load_before, "load_after": load_after,
-           **first, "first_flight_extra_cached_cpu_s": warm["first_flight_extra_cpu_s"],
+           "autogroup": _autogroup(), **first,
+           "first_flight_extra_cached_cpu_s": warm["first_flight_extra_cpu_s"],
            "ratio_bound_first_flight": (w + n * t) / (w + n * t / 2),
            "ratio_bound_first_flight_cached": (w_warm + n * t) / (w_warm + n * t / 2)}
     if args.deck:
@@ -223,6 +234,10 @@ def main() -> None:
           f"with the cache filled the extra is {out['first_flight_extra_cached_cpu_s']:.2f} "
           f"(at most {out['ratio_bound_first_flight_cached']:.2f}x)"
           + (" [--cold: these runs computed it]" if args.cold else ""))
+    if out["autogroup"]:
+        print("the kernel shares the CPU between sessions (sched_autogroup): while another "
+              "session is busy, 2 workers get one session's share, and the ratio shows that; "
+              "CPU s/flight does not")
     if args.deck:
         print(f"deck landing ({out['deck_landing_record_s']:.0f} s record): flown in "
               f"{out['deck_landing_fly_s']:.2f} s ({out['deck_landing_fly_cpu_s']:.2f} CPU s), "
