@@ -168,20 +168,43 @@ def presets(
     console.print(t)
 
 
+_FAMILY_SOURCES = ("MTS preset names or TOML files, or motion drives of any family (a file with "
+                   "family = \"optimal\" | \"adaptive\" | \"mpc\", or a family preset: "
+                   "docs/mda.md)")
+
+
+def _point_row(v: dict) -> tuple[str, str, str]:
+    """Gain, phase and region cells of one Sinacori JSON entry (a drive's axis without a
+    steady sinusoidal response has no numbers)."""
+    if v["gain"] is None:
+        return "-", "-", "no steady sinusoid"
+    return f"{v['gain']:.3f}", f"{v['phase_deg']:.1f}", v["region"] or "-"
+
+
 @app.command()
 @_guard
 def sinacori(
-    mts: Annotated[list[str], typer.Argument(help="MTS preset names or TOML files")],
+    mts: Annotated[list[str], typer.Argument(help=_FAMILY_SOURCES)],
     out: Annotated[Path | None, typer.Option(help="Chart (.png, .svg or .pdf)")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write JSON")] = None,
     criterion: Annotated[str, typer.Option(help="sinacori1973 or schroeder1999")] =
         "schroeder1999",
     regions: Annotated[Path | None, typer.Option(help="Own region polygons (TOML)")] = None,
+    platform: Annotated[str, typer.Option(
+        help="Platform preset name or TOML file a drive of another family than the CWA is "
+        "simulated on (a CWA's points are its filters')")] = "heliflight-r",
 ) -> None:
-    """Gain and phase at 1 rad/s of every channel, classified on the Sinacori chart."""
+    """Gain and phase at 1 rad/s of every channel, classified on the Sinacori chart.
+
+    A classical washout (CWA) MTS: analytic, from its filters (tilt channels too). A motion
+    drive of another family: simulated, a 1-rad/s sine in one DOF run through the drive to
+    steady state (labelled "simulated"; no tilt channels; an axis whose response is not a
+    steady sinusoid has no numbers and says so).
+    """
     from ..report.sinacori_chart import run_sinacori_cli
 
-    res = run_sinacori_cli(mts, out, json_out, criterion=criterion, regions_file=regions)
+    res = run_sinacori_cli(mts, out, json_out, criterion=criterion, regions_file=regions,
+                           platform_source=platform)
     t = Table(title=escape(f"Sinacori coordinates at 1 rad/s ({criterion})"),
               title_justify="left")
     t.add_column("MTS")
@@ -190,23 +213,36 @@ def sinacori(
     t.add_column(escape("phase [deg]"), justify="right")
     t.add_column("region")
     for name, chans in res.items():
+        simulated = any(v.get("method") == "simulated" for v in chans.values())
+        shown = f"{name} (simulated)" if simulated else name
         for ch, v in chans.items():
-            t.add_row(name, ch, f"{v['gain']:.3f}", f"{v['phase_deg']:.1f}", v["region"] or "-")
+            t.add_row(escape(shown), ch, *_point_row(v))
     console.print(t)
     for p in (out, json_out):
         if p:
             console.print(f"written to {escape(str(p))}", highlight=False)
 
 
+def _flag_cell(v: dict) -> str:
+    """The "limited" cell of one OMCT test: "yes" where a CWA's limiter acted, why for a
+    drive's response flagged at some frequency (not steady, not sinusoidal)."""
+    if not any(v["limited"]):
+        return ""
+    words = {"not steady": "not steady", "distorted": "not sinusoidal"}
+    return ", ".join(words[x] for x in v["limiters"] if x in words) or "yes"
+
+
 @app.command()
 @_guard
 def omct(
-    mts: Annotated[list[str], typer.Argument(help="MTS preset names or TOML files")],
+    mts: Annotated[list[str], typer.Argument(help=_FAMILY_SOURCES)],
     platform: Annotated[str, typer.Option(help="Platform preset name or TOML file")] =
         "heliflight-r",
     amplitude: Annotated[float | None, typer.Option(
         help="Input amplitude: deg for rotational tests, m/s² for translational ones")] = None,
-    method: Annotated[str, typer.Option(help="analytic or simulated")] = "analytic",
+    method: Annotated[str, typer.Option(
+        help="analytic or simulated (a CWA's; a drive of another family is always simulated: "
+        "see below)")] = "analytic",
     test: Annotated[list[str] | None, typer.Option(
         help="Test to run, e.g. pitch->pitch (repeatable; default all ten)")] = None,
     boundaries: Annotated[Path | None, typer.Option(
@@ -214,13 +250,21 @@ def omct(
     out: Annotated[Path | None, typer.Option(help="Bode plots (.png, .svg or .pdf)")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="Write JSON")] = None,
 ) -> None:
-    """Objective Motion Cueing Test (ICAO 9625 Attachment F): frequency response of the chain."""
+    """Objective Motion Cueing Test (ICAO 9625 Attachment F): frequency response of the chain.
+
+    A classical washout (CWA) MTS: analytic (the linearised chain) or simulated (its compiled
+    loop). A motion drive of another family: simulated through its trajectory, each test's sine
+    run to steady state (with --method analytic the MPC by one multisine run per test, as the
+    study's report does; --method simulated runs it sine by sine, about half an hour); a
+    frequency whose response was not steady or not sinusoidal is flagged and ringed.
+    """
     from ..report.omct_plot import run_omct_cli
 
     res = run_omct_cli(mts, platform, amplitude, method, out, json_out, test, boundaries)
     picks = (0.1, 1.0, 10.0)
     for name, tests in res.items():
-        t = Table(title=escape(f"OMCT {name} ({method}); gain [-] / phase [deg] at w [rad/s]"),
+        how = next(iter(tests.values()))["method"]
+        t = Table(title=escape(f"OMCT {name} ({how}); gain [-] / phase [deg] at w [rad/s]"),
                   title_justify="left")
         t.add_column("test")
         freqs = next(iter(tests.values()))["frequency_rad_s"]
@@ -230,7 +274,7 @@ def omct(
         t.add_column("limited")
         for tname, v in tests.items():
             t.add_row(tname, *(f"{v['gain'][i]:.3g} / {v['phase_deg'][i]:.0f}" for i in cols),
-                      "yes" if any(v["limited"]) else "")
+                      _flag_cell(v))
         console.print(t)
     console.print("all 12 frequencies are in the JSON and the plot", highlight=False)
     for p in (out, json_out):

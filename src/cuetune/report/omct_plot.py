@@ -29,7 +29,7 @@ from ..criteria.omct import (
 )
 from ..errors import CuetuneError
 from ..fileio import write_atomically
-from ..tuning import load_mts
+from ..tuning import MotionTuningSet
 
 #: output formats the figure can be written in (by file extension)
 PLOT_FORMATS = (".png", ".svg", ".pdf")
@@ -263,6 +263,21 @@ def _legend_handles(results_by_mts: Mapping[str, Mapping[str, OmctResult]],
 
 
 # ----- the `cuetune omct` command --------------------------------------------------------------
+def drive_omct_method(family: str, method: str) -> str:
+    """How ``cuetune omct --method METHOD`` measures a motion drive of another family than the
+    CWA (:func:`cuetune.mda.frequency.drive_omct`): always simulated through its trajectory,
+    ``"analytic"`` (the default) as the study's report does (one run per test with every
+    frequency at once for the families of
+    :data:`cuetune.report.figures.MULTISINE_FAMILIES`, the MPC, whose sines would cost about
+    half an hour; one run per test and frequency otherwise), ``"simulated"`` one run per test
+    and frequency whatever the family."""
+    from .figures import MULTISINE_FAMILIES
+
+    if method == "analytic" and family in MULTISINE_FAMILIES:
+        return "multisine"
+    return "sines"
+
+
 def run_omct_cli(mts_sources: list[str], platform_source: str | None, amplitude: float | None,
                  method: str, out: Path | None, json_out: Path | None,
                  tests: list[str] | None, boundaries: Path | None) -> dict:
@@ -271,13 +286,21 @@ def run_omct_cli(mts_sources: list[str], platform_source: str | None, amplitude:
     Parameters
     ----------
     mts_sources : list of str
-        MTS TOML files or preset names.
+        MTS TOML files or preset names, or motion drives of any family (a family file or
+        preset, :func:`cuetune.mda.load_mts_or_drive`). A CWA's OMCT is ``method``'s, and with
+        CWAs only the JSON and the figure are what they always were; another family's is
+        simulated through its trajectory (:func:`cuetune.mda.frequency.drive_omct`, as
+        :func:`drive_omct_method` says; ``method`` "simulated" or "simulated multisine" in the
+        JSON and the legend, dashed, a frequency whose response was not steady or not
+        sinusoidal flagged in ``limited`` with the reason in ``limiters``, ringed).
     platform_source : str or None
         Platform preset name or TOML file; ``None`` = ``"heliflight-r"``.
     amplitude : float or None
         Input amplitude of the simulated sines: deg for rotational-input tests, m/s² for
         translational-input tests; ``None`` = the defaults (0.5 deg, 0.05 m/s²).
     method : {"analytic", "simulated"}
+        A CWA's: its linearised chain, or its compiled loop run; another family's: as
+        :func:`drive_omct_method`.
     out : Path, optional
         Figure file; its extension (.png, .svg, .pdf) chooses the format.
     json_out : Path, optional
@@ -297,8 +320,9 @@ def run_omct_cli(mts_sources: list[str], platform_source: str | None, amplitude:
     CuetuneError
         No MTS, an unknown figure extension, a missing output directory, an unknown method or
         test, an amplitude <= 0, a malformed boundary file; :class:`~cuetune.errors.TuningError`
-        for an MTS that does not load, :class:`~cuetune.errors.PlatformError` for a platform that
-        does not. Everything is validated before anything is computed or written.
+        for an MTS or family file that does not load, :class:`~cuetune.errors.PlatformError`
+        for a platform that does not. Everything is validated before anything is computed or
+        written.
     """
     if not mts_sources:
         raise CuetuneError("omct: give at least one MTS (file or preset name)")
@@ -313,16 +337,22 @@ def run_omct_cli(mts_sources: list[str], platform_source: str | None, amplitude:
     if amplitude is not None and not (math.isfinite(float(amplitude)) and float(amplitude) > 0):
         raise CuetuneError(f"omct: amplitude must be finite and > 0, got {amplitude!r}")
     bounds = load_omct_boundaries(boundaries) if boundaries is not None else None
+    from ..mda import load_mts_or_drive
+    from ..mda.frequency import drive_omct
     from ..platform import load_platform
 
     plat = load_platform(platform_source or "heliflight-r")
-    mtss = [load_mts(s) for s in mts_sources]
+    items = [load_mts_or_drive(s) for s in mts_sources]
     results: dict[str, dict[str, OmctResult]] = {}
-    for m in mtss:
+    for m in items:
         key, i = m.name, 2
         while key in results:  # two files with the same MTS name stay apart
             key, i = f"{m.name} ({i})", i + 1
-        results[key] = omct(m, plat, tests=names, method=method, amplitude=amplitude)
+        if isinstance(m, MotionTuningSet):
+            results[key] = omct(m, plat, tests=names, method=method, amplitude=amplitude)
+        else:
+            results[key] = drive_omct(m, plat, tests=names, amplitude=amplitude,
+                                      method=drive_omct_method(m.FAMILY, method))
     data = omct_json(results)
     if out is not None:
         fig = plot_omct(results, names, bounds)

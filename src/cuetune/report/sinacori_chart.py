@@ -22,6 +22,7 @@ from ..criteria.sinacori import (
     DEFAULT_CRITERION,
     REGIONS,
     SinacoriCriterion,
+    SinacoriPoint,
     channel_kind,
     get_criterion,
     sinacori,
@@ -324,15 +325,74 @@ def _legends(fig: Any, crit: SinacoriCriterion, names: Sequence[str],
 
 
 # ----- the `cuetune sinacori` command ----------------------------------------------------------
+#: what the JSON says of an axis of a motion drive whose 1-rad/s response is not a steady sinusoid
+NO_STEADY_RESPONSE = "no steady sinusoidal response at 1 rad/s"
+
+
+def drive_sinacori_json(points: Mapping[str, SinacoriPoint | None]) -> dict[str, dict]:
+    """The JSON entry of a motion drive's simulated Sinacori points
+    (:func:`cuetune.mda.frequency.drive_sinacori`).
+
+    Returns
+    -------
+    dict
+        Per axis ``surge ... yaw``: ``{"gain", "phase_deg", "region"}`` as
+        :func:`cuetune.criteria.sinacori_json` gives a CWA's, and ``"method": "simulated"``;
+        an axis without a steady sinusoidal response has ``None`` for the three numbers and
+        ``"note"`` saying so. No tilt channels (a drive has none).
+    """
+    out: dict[str, dict] = {}
+    for axis, p in points.items():
+        if p is None:
+            out[axis] = {"gain": None, "phase_deg": None, "region": None,
+                         "method": "simulated", "note": NO_STEADY_RESPONSE}
+        else:
+            out[axis] = {"gain": float(p.gain), "phase_deg": float(p.phase_deg),
+                         "region": p.region, "method": "simulated"}
+    return out
+
+
+def _sinacori_of_each(items: Sequence[Any], crit: SinacoriCriterion, platform: Any
+                      ) -> tuple[dict, list[Mapping[str, Any]], list[str]]:
+    """The JSON, the chart's points and its legend's names of MTSs and drives mixed: a CWA's
+    analytic (its filters), another family's simulated on ``platform``."""
+    from ..mda.frequency import drive_sinacori
+
+    result: dict[str, dict] = {}
+    points: list[Mapping[str, Any]] = []
+    names: list[str] = []
+    for m in items:
+        if m.name in result:
+            raise CuetuneError(f"two MTSs or drives are named {m.name!r}; give each a "
+                               "distinct name")
+        if isinstance(m, MotionTuningSet):
+            result[m.name] = sinacori_json([m], crit)[m.name]
+            points.append(sinacori(m, crit))
+            names.append(m.name)
+        else:
+            pts = drive_sinacori(m, platform, crit)
+            result[m.name] = drive_sinacori_json(pts)
+            points.append(pts)
+            names.append(f"{m.name} ({m.FAMILY}, simulated)")
+    return result, points, names
+
+
 def run_sinacori_cli(mts_sources: list[str], out: Path | None, json_out: Path | None,
                      criterion: str = DEFAULT_CRITERION,
-                     regions_file: Path | None = None) -> dict:
+                     regions_file: Path | None = None,
+                     platform_source: str | None = None) -> dict:
     """What ``cuetune sinacori MTS... [--out chart.png|.svg|.pdf] [--json OUT]`` does.
 
     Parameters
     ----------
     mts_sources : list of str
-        MTS files or preset names.
+        MTS files or preset names, or motion drives of any family (a family file or preset,
+        :func:`cuetune.mda.load_mts_or_drive`). A CWA's points are analytic, from its filters
+        (:func:`cuetune.criteria.sinacori.sinacori`), and with CWAs only the JSON and the chart
+        are what they always were; another family's are simulated at 1 rad/s
+        (:func:`cuetune.mda.frequency.drive_sinacori`; JSON as :func:`drive_sinacori_json`,
+        labelled "(family, simulated)" on the chart, no tilt channel, no marker on an axis
+        without a steady sinusoidal response).
     out : Path, optional
         Chart file; its extension (.png, .svg, .pdf) chooses the format.
     json_out : Path, optional
@@ -341,19 +401,28 @@ def run_sinacori_cli(mts_sources: list[str], out: Path | None, json_out: Path | 
         ``"schroeder1999"`` or ``"sinacori1973"`` (or one defined in ``regions_file``).
     regions_file : Path, optional
         A regions TOML file of one's own.
+    platform_source : str, optional
+        Platform preset or TOML file the drives of other families are simulated on (default
+        ``"heliflight-r"``); a CWA's points do not depend on it.
 
     Returns
     -------
     dict
-        The :func:`~cuetune.criteria.sinacori_json` result, for the CLI to print.
+        The :func:`~cuetune.criteria.sinacori_json` result (a drive's entry as
+        :func:`drive_sinacori_json`), for the CLI to print.
 
     Raises
     ------
     CuetuneError
         For no MTS, an unknown chart extension, a missing output directory, an unknown criterion
-        or a bad regions file; a :class:`~cuetune.errors.TuningError` from
-        :func:`~cuetune.tuning.load_mts` for an MTS that does not load. Nothing is written then.
+        or a bad regions file, two MTSs or drives of one name; a
+        :class:`~cuetune.errors.TuningError` for an MTS or family file that does not load, a
+        :class:`~cuetune.errors.PlatformError` for a platform that does not. Nothing is
+        written then.
     """
+    from ..mda import load_mts_or_drive
+    from ..platform import load_platform
+
     if not mts_sources:
         raise CuetuneError("sinacori: give at least one MTS (file or preset name)")
     if out is not None and Path(out).suffix.lower() not in CHART_FORMATS:
@@ -363,10 +432,16 @@ def run_sinacori_cli(mts_sources: list[str], out: Path | None, json_out: Path | 
         )
     # validate everything before writing anything
     crit = get_criterion(criterion, regions_file)
-    mtss = [load_mts(s) for s in mts_sources]
-    result = sinacori_json(mtss, crit)
+    plat = load_platform(platform_source or "heliflight-r")
+    items = [load_mts_or_drive(s) for s in mts_sources]
+    cwa_only = all(isinstance(m, MotionTuningSet) for m in items)
+    if cwa_only:  # as the command always did
+        result = sinacori_json(items, crit)
+    else:
+        result, points, names = _sinacori_of_each(items, crit, plat)
     if out is not None:
-        fig = plot_sinacori(mtss, crit)
+        fig = (plot_sinacori(items, crit) if cwa_only else
+               plot_sinacori_points(points, names, crit, legend_title="MTS or motion drive"))
         fmt = Path(out).suffix.lower().lstrip(".")
         write_atomically(Path(out), lambda tmp: fig.savefig(tmp, format=fmt, dpi=150))
     if json_out is not None:
