@@ -62,12 +62,21 @@ def test_sinacori_command_of_families_is_drive_sinacori(tmp_path, monkeypatch) -
     cwa_only = _spy(monkeypatch, SC, "plot_sinacori")
     js, png = tmp_path / "s.json", tmp_path / "s.png"
     srcs = ["heliflight-r-baseline", "heliflight-r-optimal", "heliflight-r-adaptive"]
-    text = _run(["sinacori", *srcs, "--json", str(js), "--out", str(png)])
+    regions = tmp_path / "regions.toml"  # own regions: high up to 100 deg, medium to 150
+    regions.write_text("[c.high]\npoints = [[0, 0], [100, 0], [100, 2], [0, 2], [0, 0]]\n"
+                       "[c.medium]\npoints = [[0, 0], [150, 0], [150, 2], [0, 2], [0, 0]]\n")
+    text = _run(["sinacori", *srcs, "--criterion", "c", "--regions", str(regions),
+                 "--json", str(js), "--out", str(png)])
     got = json.loads(js.read_text())
     assert list(got) == srcs
-    assert got["heliflight-r-baseline"] == sinacori_json(["heliflight-r-baseline"])[
+    crit = get_criterion("c", regions)
+    assert got["heliflight-r-baseline"] == sinacori_json(["heliflight-r-baseline"], crit)[
         "heliflight-r-baseline"]
-    direct = {p: drive_sinacori(p, PLATFORM) for p in srcs[1:]}
+    direct = {p: drive_sinacori(p, PLATFORM, crit) for p in srcs[1:]}
+    # the criterion matters here: regions differ from the default criterion's
+    default = drive_sinacori("heliflight-r-optimal", PLATFORM)
+    assert any(q is not None and q.region != default[a].region
+               for a, q in direct["heliflight-r-optimal"].items())
     assert direct["heliflight-r-optimal"]["yaw"] is None  # the case below is a real one
     for p, pts in direct.items():
         assert list(got[p]) == list(ROT_TRANS), p  # no tilt channel
@@ -83,11 +92,11 @@ def test_sinacori_command_of_families_is_drive_sinacori(tmp_path, monkeypatch) -
             assert v["region"] == q.region and "note" not in v, (p, ax)
     assert "heliflight-r-optimal (simulated)" in text and "no steady sinusoid" in text
     assert not cwa_only and len(mixed) == 1 and png.is_file()
-    (points, names, crit), kw = mixed[0]
+    (points, names, got_crit), kw = mixed[0]
     assert names == ["heliflight-r-baseline", "heliflight-r-optimal (optimal, simulated)",
                      "heliflight-r-adaptive (adaptive, simulated)"]
-    assert kw == {"legend_title": "MTS or motion drive"} and crit.name == "schroeder1999"
-    assert points == [sinacori("heliflight-r-baseline"), *direct.values()]
+    assert kw == {"legend_title": "MTS or motion drive"} and got_crit.name == "c"
+    assert points == [sinacori("heliflight-r-baseline", crit), *direct.values()]
 
 
 def test_omct_command_of_a_family_is_drive_omct(tmp_path, monkeypatch) -> None:
