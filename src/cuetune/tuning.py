@@ -428,7 +428,7 @@ def load_mts(source: str | Path | MotionTuningSet) -> MotionTuningSet:
             f"{where}: family = {family!r}: this is not a classical washout MTS, and this "
             "takes only those (family absent or \"cwa\"); in Python load it with "
             "cuetune.mda.load_drive; assess, optimise --family, ladder, study, tune, drive, "
-            "bound --mts and campaigns take every family (docs/mda.md)")
+            "bound --mts, sinacori, omct and campaigns take every family (docs/mda.md)")
     data.setdefault("name", path.stem if path.suffix else str(source))
     return _validate(data, where)
 

@@ -241,8 +241,8 @@ def omct(
     amplitude: Annotated[float | None, typer.Option(
         help="Input amplitude: deg for rotational tests, m/s² for translational ones")] = None,
     method: Annotated[str, typer.Option(
-        help="analytic or simulated (a CWA's; a drive of another family is always simulated: "
-        "see below)")] = "analytic",
+        help="analytic or simulated (a CWA's; a drive of another family is always simulated, "
+        "as said above)")] = "analytic",
     test: Annotated[list[str] | None, typer.Option(
         help="Test to run, e.g. pitch->pitch (repeatable; default all ten)")] = None,
     boundaries: Annotated[Path | None, typer.Option(
