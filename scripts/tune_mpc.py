@@ -4,7 +4,7 @@ optionally tune its weights there, and write the preset and the predictor's CSV.
     PYTHONPATH=src python scripts/tune_mpc.py --cache demo-out/campaign [--horizon 3] \
         [--start heliflight-r-mpc] [--budget 0] [--out-dir src/cuetune/data/mda]
 
-The training flights are the demo's (:func:`cuetune.demo.demo_cases`: JSBSim AH-1S deck
+The training flights are the demo's (``scripts/demo_training.py``: JSBSim AH-1S deck
 landings at 25, 35 and 45 kt, seeds 0-6), flown on the campaign engine and cached in
 ``--cache`` (a rerun flies nothing). The predictor (:mod:`cuetune.mda.mpc_predict`) is fitted
 on all of them; ``--budget N`` then runs :func:`cuetune.mda.tune.optimise_drive` (CMA-ES and
@@ -18,9 +18,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from demo_training import spread, training_records, tuning_note
+
 from cuetune.assess import prepare_record
-from cuetune.campaign import fly_cases
-from cuetune.demo import demo_cases
 from cuetune.mda.mpc_predict import fit_predictor, save_predictor
 from cuetune.mda.registry import load_drive
 from cuetune.platform import load_platform
@@ -42,9 +42,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=None)
     a = ap.parse_args()
 
-    train, _, _ = demo_cases(0)
-    recs = [r for r in fly_cases(train, out_dir=a.cache, workers=a.workers, on_failure="skip")
-            if r is not None]
+    recs = training_records(a.cache, a.workers)
     plat = load_platform("heliflight-r")
     pred = fit_predictor([prepare_record(r, plat) for r in recs], horizon_s=a.horizon)
     pred_name = f"{NAME}-predictor.csv"
@@ -57,13 +55,10 @@ def main() -> None:
     if a.budget > 0:
         from cuetune.mda.tune import optimise_drive
 
-        picked = recs[::max(1, len(recs) // a.flights)][:a.flights]
+        picked = spread(recs, a.flights)
         res = optimise_drive(picked, drive, plat, budget=a.budget, name=NAME)
         drive = res.drive
-        tuned = (f" Weights then tuned by optimise_drive ({res.evaluations} evaluations, CMA-ES "
-                 f"and the compass polish, every limit at most 95 % used) on {len(picked)} of "
-                 f"them ({', '.join(r.name for r in picked)}): mean VMPE "
-                 f"{res.start_objective:.2f} -> {res.objective:.2f} %.")
+        tuned = tuning_note(res, picked, 0.05)
     drive.description = (
         f"Model predictive cueing for the Heliflight-R with the fitted aircraft-motion "
         f"predictor ({pred_name}, cuetune.mda.mpc_predict: a causal direct multi-step linear "

@@ -61,7 +61,7 @@ CALIBRATION_SEED_OFFSET = 500
 DEMO_BUDGET = 4000
 #: motion drive presets beyond the CWA, tuned outside the demo on its training flights (each
 #: preset's description names the command) and assessed here on the validation flights only
-DEMO_DRIVES = ("heliflight-r-mpc-tuned", "heliflight-r-optimal")
+DEMO_DRIVES = ("heliflight-r-mpc-tuned", "heliflight-r-optimal-tuned")
 #: what the demo's report says about its records
 DEMO_NOTE = ("The records are pilot-model runs (JSBSim's AH-1S flown by cuetune's pilot model): "
              "the ladder is tuned on the training flights and judged here on validation flights "
