@@ -1,7 +1,7 @@
 """Make the tuned LQ-optimal washout preset: tune the family's weights on the demo's training
 flights and write the preset.
 
-    PYTHONPATH=src python scripts/tune_optimal.py --cache demo-out/campaign [--budget 400] \
+    PYTHONPATH=src python scripts/tune_optimal.py --cache demo-out/campaign [--budget 1200] \
         [--flights 7] [--margin 0.05] [--start heliflight-r-optimal] \
         [--out-dir src/cuetune/data/mda]
 
@@ -32,7 +32,7 @@ def main() -> None:
     ap.add_argument("--cache", type=Path, default=Path("/tmp/opt-tune-cache/campaign"),
                     help="campaign folder caching the flown training flights")
     ap.add_argument("--start", default="heliflight-r-optimal", help="drive whose weights start")
-    ap.add_argument("--budget", type=int, default=400, help="optimise_drive evaluations")
+    ap.add_argument("--budget", type=int, default=1200, help="optimise_drive evaluations")
     ap.add_argument("--flights", type=int, default=7,
                     help="training flights the weights are tuned on (spread over the winds)")
     ap.add_argument("--margin", type=float, default=0.05,
