@@ -22,10 +22,10 @@ deterministic).
 
 Two things keep the compiled loop busy on what matters (a search spends nearly all its time
 there): the CMA-ES strategies of the local phase run in lockstep, their generations scored in
-one batch; and a candidate beyond the limits on the record that the most candidates have gone
-beyond so far is not run on the other records (the worst record decides feasibility, so it is
-infeasible whatever they give; :meth:`Problem.evaluate` with ``prune``; ``bench_optimise.py``
-measures what that saves).
+one batch; and a candidate beyond the limits on one of the two records that the most
+candidates have gone beyond so far is not run on the other records (the worst record decides
+feasibility, so it is infeasible whatever they give; :meth:`Problem.evaluate` with
+``prune``; ``bench_optimise.py`` measures what that saves).
 
 References
 ----------
@@ -229,9 +229,10 @@ class Problem:
     def evaluate(self, z: np.ndarray, prune: bool = False) -> dict[str, np.ndarray]:
         """Objective, constraint use and penalised score of a population ``z`` ``(P, dim)``.
 
-        ``prune`` (the search's scoring; worst-record limits only): a candidate beyond the
-        limits on the record that the most candidates have gone beyond so far is not run on
-        the other records. It is infeasible whatever they give (the worst record decides),
+        ``prune`` (the search's scoring; worst-record limits only): the records run in three
+        stages, the record that the most candidates have gone beyond so far, then the second,
+        then the rest together, and a candidate beyond the limits on a stage's record is not
+        run on the later stages. It is infeasible whatever they give (the worst record decides),
         and its penalty is its excess on the records run (a lower bound of the full one);
         its ``objective`` is NaN. Each other candidate is scored exactly as without
         ``prune``. With a limit quantile every candidate runs on every record.
@@ -241,10 +242,13 @@ class Problem:
         rows = {k: np.full((n_rec, n_cand), np.nan) for k in ("obj", "use", "vmpe", "rho")}
         limit = 1.0 - self.margin
         if prune and n_rec > 1 and self.limit_quantile is None:
-            first = self._prune_order()[0]
-            self._fill(rows, [first], params, np.ones(n_cand, bool))
-            alive = rows["use"][first] <= limit
-            self._fill(rows, [i for i in range(n_rec) if i != first], params, alive)
+            order = self._prune_order()
+            alive = np.ones(n_cand, bool)
+            # the two records most often beyond first, one at a time, then the rest together
+            for stage in ([order[0]], [order[1]], order[2:]):
+                self._fill(rows, stage, params, alive)
+                for i in stage:
+                    alive &= rows["use"][i] <= limit
         else:
             self._fill(rows, list(range(n_rec)), params, np.ones(n_cand, bool))
         self.evaluations += n_cand
