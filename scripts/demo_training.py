@@ -9,11 +9,29 @@ validation flights (seeds from 1000) are never flown or used here.
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from cuetune.campaign import fly_cases
 from cuetune.demo import demo_cases
 from cuetune.records import FlightRecord
+
+
+def tuning_parser(doc: str, cache: str, start: str, budget: int, flights: int
+                  ) -> argparse.ArgumentParser:
+    """The options both tuning scripts take (``--cache``, ``--start``, ``--budget``,
+    ``--flights``, ``--out-dir``, ``--workers``), with each script's defaults."""
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    ap.add_argument("--cache", type=Path, default=Path(cache),
+                    help="campaign folder caching the flown training flights")
+    ap.add_argument("--start", default=start, help="drive whose weights start")
+    ap.add_argument("--budget", type=int, default=budget,
+                    help="optimise_drive evaluations" + (" (0: none)" if budget == 0 else ""))
+    ap.add_argument("--flights", type=int, default=flights,
+                    help="training flights the weights are tuned on (spread over the winds)")
+    ap.add_argument("--out-dir", type=Path, default=Path("src/cuetune/data/mda"))
+    ap.add_argument("--workers", type=int, default=None)
+    return ap
 
 
 def training_records(cache: Path, workers: int | None = None) -> list[FlightRecord]:

@@ -15,10 +15,7 @@ flight). The demo's validation flights (seeds from 1000) are never used here.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
-from demo_training import spread, training_records, tuning_note
+from demo_training import spread, training_records, tuning_note, tuning_parser
 
 from cuetune.assess import prepare_record
 from cuetune.mda.mpc_predict import fit_predictor, save_predictor
@@ -29,17 +26,9 @@ NAME = "heliflight-r-mpc-tuned"
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cache", type=Path, default=Path("/tmp/mpc-demo-cache/campaign"),
-                    help="campaign folder caching the flown training flights")
-    ap.add_argument("--start", default="heliflight-r-mpc", help="drive whose weights start")
-    ap.add_argument("--budget", type=int, default=0, help="optimise_drive evaluations (0: none)")
-    ap.add_argument("--flights", type=int, default=6,
-                    help="training flights the weights are tuned on (spread over the winds)")
+    ap = tuning_parser(__doc__, "/tmp/mpc-demo-cache/campaign", "heliflight-r-mpc", 0, 6)
     ap.add_argument("--horizon", type=float, default=3.0,
                     help="the MPC's horizon and the predictor's [s]")
-    ap.add_argument("--out-dir", type=Path, default=Path("src/cuetune/data/mda"))
-    ap.add_argument("--workers", type=int, default=None)
     a = ap.parse_args()
 
     recs = training_records(a.cache, a.workers)

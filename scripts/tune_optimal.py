@@ -16,10 +16,7 @@ validation flights (seeds from 500 and 1000) are never used here.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
-
-from demo_training import spread, training_records, tuning_note
+from demo_training import spread, training_records, tuning_note, tuning_parser
 
 from cuetune.mda.tune import optimise_drive
 from cuetune.platform import load_platform
@@ -28,18 +25,10 @@ NAME = "heliflight-r-optimal-tuned"
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cache", type=Path, default=Path("/tmp/opt-tune-cache/campaign"),
-                    help="campaign folder caching the flown training flights")
-    ap.add_argument("--start", default="heliflight-r-optimal", help="drive whose weights start")
-    ap.add_argument("--budget", type=int, default=1200, help="optimise_drive evaluations")
-    ap.add_argument("--flights", type=int, default=7,
-                    help="training flights the weights are tuned on (spread over the winds)")
+    ap = tuning_parser(__doc__, "/tmp/opt-tune-cache/campaign", "heliflight-r-optimal", 1200, 7)
     ap.add_argument("--margin", type=float, default=0.05,
                     help="every limit at most 1 - margin used on every tuning flight")
     ap.add_argument("--seed", type=int, default=0, help="CMA-ES seed")
-    ap.add_argument("--out-dir", type=Path, default=Path("src/cuetune/data/mda"))
-    ap.add_argument("--workers", type=int, default=None)
     a = ap.parse_args()
 
     recs = training_records(a.cache, a.workers)

@@ -379,20 +379,16 @@ class TunerSession:
                        best_score=float(best) if math.isfinite(best) else None,
                        feasible=bool(feasible))
 
+        def run() -> None:
+            res = optimise(self.records, start=mts, platform=self.platform, method=method,
+                           budget=budget, seed=seed, free=free, axes=self.axes,
+                           robust=robust, margin=margin, progress=progress,
+                           name=f"{mts.name}-optimised", stop=job["cancel"])
+            job.update(state="cancelled" if res.interrupted else "done",
+                       result=mts_to_json(res.best))
+
         def work() -> None:
-            try:
-                res = optimise(self.records, start=mts, platform=self.platform, method=method,
-                               budget=budget, seed=seed, free=free, axes=self.axes,
-                               robust=robust, margin=margin, progress=progress,
-                               name=f"{mts.name}-optimised", stop=job["cancel"])
-                job.update(state="cancelled" if res.interrupted else "done",
-                           result=mts_to_json(res.best))
-            except SearchInterrupted:
-                job.update(state="cancelled")
-            except CuetuneError as exc:
-                job.update(state="failed", error=str(exc))
-            except Exception as exc:  # the page must hear of it; the server keeps running
-                job.update(state="failed", error=f"{type(exc).__name__}: {exc}")
+            _run_job(job, run, SearchInterrupted)
 
         if isinstance(mts, MotionDrive):
             work = self._family_work(job, mts, budget, seed, margin, robust)
@@ -411,22 +407,15 @@ class TunerSession:
                        best_score=float(best) if math.isfinite(best) else None,
                        feasible=bool(math.isfinite(best)))
 
-        def work() -> None:
-            try:
-                res = optimise_drive(self.records, drive, self.platform, axes=self.axes,
-                                     margin=margin, budget=budget, seed=seed, robust=robust,
-                                     name=f"{drive.name}-optimised", progress=progress)
-                job.update(state="done", result=mts_to_json(res.drive),
-                           evaluations=res.evaluations, feasible=res.feasible,
-                           best_score=res.objective if res.feasible else None)
-            except _Cancelled:
-                job.update(state="cancelled")
-            except CuetuneError as exc:
-                job.update(state="failed", error=str(exc))
-            except Exception as exc:  # the page must hear of it; the server keeps running
-                job.update(state="failed", error=f"{type(exc).__name__}: {exc}")
+        def run() -> None:
+            res = optimise_drive(self.records, drive, self.platform, axes=self.axes,
+                                 margin=margin, budget=budget, seed=seed, robust=robust,
+                                 name=f"{drive.name}-optimised", progress=progress)
+            job.update(state="done", result=mts_to_json(res.drive),
+                       evaluations=res.evaluations, feasible=res.feasible,
+                       best_score=res.objective if res.feasible else None)
 
-        return work
+        return lambda: _run_job(job, run, _Cancelled)
 
     def optimise_status(self) -> dict[str, Any]:
         """The answer of ``GET /api/optimise``."""
@@ -454,6 +443,19 @@ class TunerSession:
                 return st
             time.sleep(0.05)
         raise CuetuneError(f"optimisation still running after {timeout_s:g} s")
+
+
+def _run_job(job: dict[str, Any], run: Any, cancelled: type[BaseException]) -> None:
+    """Run an optimisation job's body; ``cancelled`` ends it as cancelled, any error as
+    failed with its message (the page must hear of it; the server keeps running)."""
+    try:
+        run()
+    except cancelled:
+        job.update(state="cancelled")
+    except CuetuneError as exc:
+        job.update(state="failed", error=str(exc))
+    except Exception as exc:
+        job.update(state="failed", error=f"{type(exc).__name__}: {exc}")
 
 
 class _Cancelled(Exception):
