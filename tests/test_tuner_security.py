@@ -200,3 +200,16 @@ def test_wrong_types_are_400_naming_the_field(srv, path, body, field):
     assert st == 400, res
     assert res["error"].startswith(field), res["error"]
     assert request(srv, "GET", "/api/optimise")[1]["state"] == "idle"
+
+
+@pytest.mark.parametrize("exc,printed", [(ConnectionResetError(104, "reset by peer"), False),
+                                         (BrokenPipeError(32, "broken pipe"), False),
+                                         (ValueError("a server fault"), True)])
+def test_a_client_hanging_up_prints_no_traceback_but_a_fault_does(srv, capsys, exc, printed):
+    # the standard server prints a traceback for every exception in a handler; a peer that hung
+    # up is the client's doing (a closed tab), a ValueError is ours and must stay loud
+    try:
+        raise exc
+    except Exception:
+        srv["server"].handle_error(None, ("127.0.0.1", 1))
+    assert ("Traceback" in capsys.readouterr().err) is printed

@@ -36,6 +36,7 @@ from __future__ import annotations
 import hmac
 import json
 import secrets
+import sys
 import threading
 import traceback
 from http import HTTPStatus
@@ -356,6 +357,17 @@ class TunerServer(ThreadingHTTPServer):
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.server_address[1]}/"
+
+    def handle_error(self, request: Any, client_address: tuple[str, int]) -> None:
+        """A client that hung up (a closed tab, a refused request's peer) is not a server fault.
+
+        The standard server prints a traceback for it; only other errors keep that.
+        """
+        if isinstance(sys.exc_info()[1], (ConnectionResetError, BrokenPipeError)):
+            if self.verbose:
+                sys.stderr.write(f"tuner: {client_address[0]}:{client_address[1]} hung up\n")
+            return
+        super().handle_error(request, client_address)
 
     def start_background(self) -> threading.Thread:
         """Serve in a daemon thread (tests, notebooks); stop with :meth:`shutdown`."""
