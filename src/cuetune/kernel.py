@@ -688,39 +688,30 @@ def stroke_limits_sq(leg_min: np.ndarray, leg_max: np.ndarray) -> tuple[np.ndarr
 
 
 @nb.njit(forceinline=True, **_JIT)
-def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tuple, ac: tuple,
-          ac0: tuple, oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float,
-          g: float) -> None:
-    """One sample of lane ``l``: CWA, simulator kinematics, hexapod legs, simulator perception
-    and the metric sums.
-
-    Reads and writes only the block workspace ``ws``; the uniform data come as tuples (this
-    sample's inputs ``uin``: f_RC [m/s²], omega [rad/s], omega_dot [rad/s²]; the aircraft's
-    perceived signals of this sample ``ac`` and of the first ``ac0``; the vestibular
-    coefficients; r_z [m]; the joints ``geo`` (:func:`_geo_tuple`) and the limits ``lim``
-    (:func:`_lim_tuple`)), so that the loop over lanes has a single array to check for
-    aliasing. The body is straight-line: ``init`` (block-uniform) only selects, every load is
-    unconditional, so that the lane loop vectorises without masked loads or stores; the
-    values stay in registers from the filters to the sums. ``outs`` (a constant in each copy
-    of the lane loop) stores the ``O_*`` outputs; the scoring loop leaves them out. Without
-    ``counts`` the samples beyond a limit or threshold are not counted (``M_N_*`` slots left
-    as they are): an optimiser's score needs none of them.
-    """
+def _limited_inputs(ws: np.ndarray, l: int, uin: tuple, g: float) -> tuple:
+    """This sample's inputs through lane ``l``'s optional limiters (translational on the
+    increment from the 1 g level): ``(fx, fy, fz, p, q, r, pd, qd, rd)``, f_RC [m/s²], omega
+    [rad/s], omega_dot [rad/s²] (the rate derivatives scaled by the rate limiters' slopes)."""
     fxi, fyi, fzi, pin, qin, rin, pdin, qdin, rdin = uin
     cl, ck = W_CF + C_LIM_LEVEL, W_CF + C_LIM_KIND
-    # ----- inputs with the optional limiters (translational on the increment from 1 g level)
-    fx, sx = _limit(fxi, _ld(ws, cl, l), _ld(ws, ck, l), _ld(ws, W_TANH, l))
-    fy, sy = _limit(fyi, _ld(ws, cl + 1, l), _ld(ws, ck + 1, l), _ld(ws, W_TANH + 1, l))
-    fz, sz = _limit(fzi + g, _ld(ws, cl + 2, l), _ld(ws, ck + 2, l), _ld(ws, W_TANH + 2, l))
-    fz -= g
+    fx, _ = _limit(fxi, _ld(ws, cl, l), _ld(ws, ck, l), _ld(ws, W_TANH, l))
+    fy, _ = _limit(fyi, _ld(ws, cl + 1, l), _ld(ws, ck + 1, l), _ld(ws, W_TANH + 1, l))
+    fz, _ = _limit(fzi + g, _ld(ws, cl + 2, l), _ld(ws, ck + 2, l), _ld(ws, W_TANH + 2, l))
     p, sp_ = _limit(pin, _ld(ws, cl + 3, l), _ld(ws, ck + 3, l), _ld(ws, W_TANH + 3, l))
     q, sq_ = _limit(qin, _ld(ws, cl + 4, l), _ld(ws, ck + 4, l), _ld(ws, W_TANH + 4, l))
     r, sr_ = _limit(rin, _ld(ws, cl + 5, l), _ld(ws, ck + 5, l), _ld(ws, W_TANH + 5, l))
-    pd = pdin * sp_
-    qd = qdin * sq_
-    rd = rdin * sr_
+    return fx, fy, fz - g, p, q, r, pdin * sp_, qdin * sq_, rdin * sr_
 
-    # ----- tilt coordination: low-pass on body specific force, asin, rate limit
+
+@nb.njit(forceinline=True, **_JIT)
+def _tilt_coordination(ws: np.ndarray, l: int, fx: float, fy: float, init: bool, dt: float,
+                       g: float) -> tuple:
+    """Tilt coordination of lane ``l``: low-pass on body specific force [m/s²], asin, rate
+    and acceleration limits; stores the tilt states.
+
+    Returns ``(theta, theta', theta'', phi, phi', phi'', sin theta, cos theta)`` of the tilt
+    [rad, rad/s, rad/s²] (at the first sample the unlimited target, at rest).
+    """
     yx, yxd, yxdd = _tilt_lp(ws, l, 0, fx, init)
     yy, yyd, yydd = _tilt_lp(ws, l, 1, fy, init)
     rlim, alim = _ld(ws, W_CF + C_TILT_RATE, l), _ld(ws, W_CF + C_TILT_ACCEL, l)
@@ -748,11 +739,20 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tup
     _put(ws, W_ST + S_TILT_ANG + 1, l, ph_t)
     _put(ws, W_ST + S_TILT_RATE, l, th_td)
     _put(ws, W_ST + S_TILT_RATE + 1, l, ph_td)
+    return th_t, th_td, th_tdd, ph_t, ph_td, ph_tdd, sth_t, ct
 
-    # ----- rotational channel: Euler rates T_s(beta_prev) omega, high-pass, integrate
-    # (the previous sample's attitude; at the first sample the tilt's, at rest: one sincos
-    # more per sample than a branch would need, but no masked loads)
-    # (a load inside a conditional expression would be a masked load: load, then select)
+
+@nb.njit(forceinline=True, **_JIT)
+def _rotational_demand(ws: np.ndarray, l: int, init: bool, p: float, q: float, r: float,
+                       pd: float, qd: float, rd: float, ph_t: float, sth_t: float,
+                       ct: float) -> tuple:
+    """Euler-rate demand ``T_s(beta_prev) omega`` of the rotational channels [rad/s] and its
+    derivative [rad/s²] (:func:`euler_rate_demand`) at lane ``l``'s previous attitude.
+
+    At the first sample the attitude is the tilt's (``ph_t`` and ``sin``/``cos`` of the pitch
+    tilt), at rest: one sincos more per sample than a branch would need, but no masked loads
+    (a load inside a conditional expression would be a masked load: load, then select).
+    """
     sf_i, cf_i = sincos(ph_t)
     phd0, thd0 = _ld(ws, W_ST + S_BETA_D, l), _ld(ws, W_ST + S_BETA_D + 1, l)
     sf, cfi = _ld(ws, W_ST + S_TRIG, l), _ld(ws, W_ST + S_TRIG + 1, l)
@@ -763,8 +763,200 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tup
     cfi = cf_i if init else cfi
     st_ = sth_t if init else st_
     ct_ = ct if init else ct_
-    u_rot0, u_rot1, u_rot2, ud_rot0, ud_rot1, ud_rot2 = euler_rate_demand(
-        p, q, r, pd, qd, rd, sf, cfi, st_, ct_, phd0, thd0)
+    return euler_rate_demand(p, q, r, pd, qd, rd, sf, cfi, st_, ct_, phd0, thd0)
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _attitude(ws: np.ndarray, l: int, phi: float, the: float, psi: float, phid: float,
+              thed: float, psid: float) -> tuple:
+    """The simulator's attitude [rad] as ``(sin phi, cos phi, sin theta, cos theta, L_IS)``,
+    ``L_IS`` body to inertial (Euler 3-2-1) as a row-major 9-tuple; stores the Euler rates
+    [rad/s] and the trigonometry for the next sample's rotational demand."""
+    _put(ws, W_ST + S_BETA_D, l, phid)
+    _put(ws, W_ST + S_BETA_D + 1, l, thed)
+    _put(ws, W_ST + S_BETA_D + 2, l, psid)
+    sf, cfi = sincos(phi)
+    sth, cth = sincos(the)
+    sps, cps = sincos(psi)
+    _put(ws, W_ST + S_TRIG, l, sf)
+    _put(ws, W_ST + S_TRIG + 1, l, cfi)
+    _put(ws, W_ST + S_TRIG + 2, l, sth)
+    _put(ws, W_ST + S_TRIG + 3, l, cth)
+    lis = (cth * cps, sf * sth * cps - cfi * sps, cfi * sth * cps + sf * sps,
+           cth * sps, sf * sth * sps + cfi * cps, cfi * sth * sps - sf * cps,
+           -sth, sf * cth, cfi * cth)
+    return sf, cfi, sth, cth, lis
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _head_motion(lis: tuple, ax: float, ay: float, az: float, g: float, sf: float,
+                 cfi: float, sth: float, cth: float, phid: float, thed: float, psid: float,
+                 phidd: float, thedd: float, psidd: float, rz3: tuple) -> tuple:
+    """The simulator's motion at the pilot's head: ``(f_p, omega_s, omega_dot_s)`` as nine
+    floats, body axes [m/s², rad/s, rad/s²].
+
+    Specific force at the RC (Eqn 4) ``f_s = L_SI (a_I - g_I)`` from the inertial
+    acceleration ``a`` [m/s²], body rates from the Euler rates and their exact derivative,
+    and the head's lever arm ``r_z`` [m] (Eqn 5): ``f_p = f_s + w_dot x r_z + w x (w x r_z)``.
+    """
+    l00, l01, l02, l10, l11, l12, l20, l21, l22 = lis
+    azg = az - g
+    fsx = l00 * ax + l10 * ay + l20 * azg
+    fsy = l01 * ax + l11 * ay + l21 * azg
+    fsz = l02 * ax + l12 * ay + l22 * azg
+    wsx = phid - psid * sth
+    wsy = thed * cfi + psid * sf * cth
+    wsz = -thed * sf + psid * cfi * cth
+    wdx = phidd - psidd * sth - psid * thed * cth
+    wdy = (thedd * cfi - thed * phid * sf + psidd * sf * cth + psid * phid * cfi * cth
+           - psid * thed * sf * sth)
+    wdz = (-thedd * sf - thed * phid * cfi + psidd * cfi * cth - psid * phid * sf * cth
+           - psid * thed * cfi * sth)
+    rx, ry, rz = rz3
+    cx = wsy * rz - wsz * ry
+    cy = wsz * rx - wsx * rz
+    cz = wsx * ry - wsy * rx
+    fpx = fsx + (wdy * rz - wdz * ry) + (wsy * cz - wsz * cy)
+    fpy = fsy + (wdz * rx - wdx * rz) + (wsz * cx - wsx * cz)
+    fpz = fsz + (wdx * ry - wdy * rx) + (wsx * cy - wsy * cx)
+    return fpx, fpy, fpz, wsx, wsy, wsz, wdx, wdy, wdz
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _store_outputs(ws: np.ndarray, l: int, perc: tuple, env: tuple, head: tuple, tilt: tuple,
+                   legs2: tuple) -> None:
+    """Lane ``l``'s signals into their ``O_*`` slots: the perceived ``perc`` (f [m/s²], omega
+    [rad/s]), the envelope's ``env`` (out[0:18] order), the head's motion ``head`` (f_p,
+    omega_s, omega_dot_s), the tilt ``tilt`` (theta, phi [rad], their rates [rad/s]) and the
+    squared leg lengths ``legs2`` [m²] (stored as lengths [m])."""
+    o = W_OUT
+    _put(ws, o + O_PF, l, perc[0])
+    _put(ws, o + O_PF + 1, l, perc[1])
+    _put(ws, o + O_PF + 2, l, perc[2])
+    _put(ws, o + O_PW, l, perc[3])
+    _put(ws, o + O_PW + 1, l, perc[4])
+    _put(ws, o + O_PW + 2, l, perc[5])
+    _put(ws, o + O_POS, l, env[0])
+    _put(ws, o + O_POS + 1, l, env[1])
+    _put(ws, o + O_POS + 2, l, env[2])
+    _put(ws, o + O_VEL, l, env[3])
+    _put(ws, o + O_VEL + 1, l, env[4])
+    _put(ws, o + O_VEL + 2, l, env[5])
+    _put(ws, o + O_ACC, l, env[6])
+    _put(ws, o + O_ACC + 1, l, env[7])
+    _put(ws, o + O_ACC + 2, l, env[8])
+    _put(ws, o + O_BETA, l, env[9])
+    _put(ws, o + O_BETA + 1, l, env[10])
+    _put(ws, o + O_BETA + 2, l, env[11])
+    _put(ws, o + O_BETA_D, l, env[12])
+    _put(ws, o + O_BETA_D + 1, l, env[13])
+    _put(ws, o + O_BETA_D + 2, l, env[14])
+    _put(ws, o + O_BETA_DD, l, env[15])
+    _put(ws, o + O_BETA_DD + 1, l, env[16])
+    _put(ws, o + O_BETA_DD + 2, l, env[17])
+    _put(ws, o + O_FSP, l, head[0])
+    _put(ws, o + O_FSP + 1, l, head[1])
+    _put(ws, o + O_FSP + 2, l, head[2])
+    _put(ws, o + O_WS, l, head[3])
+    _put(ws, o + O_WS + 1, l, head[4])
+    _put(ws, o + O_WS + 2, l, head[5])
+    _put(ws, o + O_WS_D, l, head[6])
+    _put(ws, o + O_WS_D + 1, l, head[7])
+    _put(ws, o + O_WS_D + 2, l, head[8])
+    _put(ws, o + O_TILT, l, tilt[0])
+    _put(ws, o + O_TILT + 1, l, tilt[1])
+    _put(ws, o + O_TILT_D, l, tilt[2])
+    _put(ws, o + O_TILT_D + 1, l, tilt[3])
+    _put(ws, o + O_LEG, l, math.sqrt(legs2[0]))
+    _put(ws, o + O_LEG + 1, l, math.sqrt(legs2[1]))
+    _put(ws, o + O_LEG + 2, l, math.sqrt(legs2[2]))
+    _put(ws, o + O_LEG + 3, l, math.sqrt(legs2[3]))
+    _put(ws, o + O_LEG + 4, l, math.sqrt(legs2[4]))
+    _put(ws, o + O_LEG + 5, l, math.sqrt(legs2[5]))
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _perception_sums(ws: np.ndarray, l: int, init: bool, counts: bool, ac: tuple, ac0: tuple,
+                     perc: tuple, lim: tuple) -> None:
+    """Lane ``l``'s error sums of the six perceived axes ``perc`` against the aircraft's
+    ``ac`` (``ac0`` its first sample); with ``counts`` also the samples whose error is beyond
+    the perception thresholds (``lim[48:54]``)."""
+    _acc_axis(ws, l, 0, init, ac[0], ac0[0], perc[0], lim[48])
+    _acc_axis(ws, l, 1, init, ac[1], ac0[1], perc[1], lim[49])
+    _acc_axis(ws, l, 2, init, ac[2], ac0[2], perc[2], lim[50])
+    _acc_axis(ws, l, 3, init, ac[3], ac0[3], perc[3], lim[51])
+    _acc_axis(ws, l, 4, init, ac[4], ac0[4], perc[4], lim[52])
+    _acc_axis(ws, l, 5, init, ac[5], ac0[5], perc[5], lim[53])
+    if counts:  # (else dead code, compiled away)
+        _count_thr(ws, l, 0, ac[0], perc[0], lim[48])
+        _count_thr(ws, l, 1, ac[1], perc[1], lim[49])
+        _count_thr(ws, l, 2, ac[2], perc[2], lim[50])
+        _count_thr(ws, l, 3, ac[3], perc[3], lim[51])
+        _count_thr(ws, l, 4, ac[4], perc[4], lim[52])
+        _count_thr(ws, l, 5, ac[5], perc[5], lim[53])
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _limit_sums(ws: np.ndarray, l: int, counts: bool, env: tuple, legs2: tuple,
+                lim: tuple) -> None:
+    """Lane ``l``'s minima and maxima of the envelope's signals ``env`` (out[0:18] order:
+    (pos, vel, acc) x (surge, sway, heave), then (angle, rate, acceleration) x (roll, pitch,
+    yaw)) and of the squared leg lengths ``legs2`` [m²]; with ``counts`` also the samples
+    beyond the envelope and beyond the stroke."""
+    be = _acc_env(ws, l, 0, env[0], lim, 0.0)
+    be = _acc_env(ws, l, 1, env[1], lim, be)
+    be = _acc_env(ws, l, 2, env[2], lim, be)
+    be = _acc_env(ws, l, 3, env[3], lim, be)
+    be = _acc_env(ws, l, 4, env[4], lim, be)
+    be = _acc_env(ws, l, 5, env[5], lim, be)
+    be = _acc_env(ws, l, 6, env[6], lim, be)
+    be = _acc_env(ws, l, 7, env[7], lim, be)
+    be = _acc_env(ws, l, 8, env[8], lim, be)
+    be = _acc_env(ws, l, 9, env[9], lim, be)
+    be = _acc_env(ws, l, 10, env[10], lim, be)
+    be = _acc_env(ws, l, 11, env[11], lim, be)
+    be = _acc_env(ws, l, 12, env[12], lim, be)
+    be = _acc_env(ws, l, 13, env[13], lim, be)
+    be = _acc_env(ws, l, 14, env[14], lim, be)
+    be = _acc_env(ws, l, 15, env[15], lim, be)
+    be = _acc_env(ws, l, 16, env[16], lim, be)
+    be = _acc_env(ws, l, 17, env[17], lim, be)
+    bl = _acc_leg(ws, l, 0, legs2[0], lim, 0.0)
+    bl = _acc_leg(ws, l, 1, legs2[1], lim, bl)
+    bl = _acc_leg(ws, l, 2, legs2[2], lim, bl)
+    bl = _acc_leg(ws, l, 3, legs2[3], lim, bl)
+    bl = _acc_leg(ws, l, 4, legs2[4], lim, bl)
+    bl = _acc_leg(ws, l, 5, legs2[5], lim, bl)
+    if counts:  # (else the exceedance flags above are dead code: compiled away)
+        _put(ws, W_M + M_N_ENV, l, _ld(ws, W_M + M_N_ENV, l) + be)
+        _put(ws, W_M + M_N_LEG, l, _ld(ws, W_M + M_N_LEG, l) + bl)
+
+
+@nb.njit(forceinline=True, **_JIT)
+def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tuple, ac: tuple,
+          ac0: tuple, oto: tuple, can: tuple, rz3: tuple, geo: tuple, lim: tuple, dt: float,
+          g: float) -> None:
+    """One sample of lane ``l``: CWA, simulator kinematics, hexapod legs, simulator perception
+    and the metric sums.
+
+    Reads and writes only the block workspace ``ws``; the uniform data come as tuples (this
+    sample's inputs ``uin``: f_RC [m/s²], omega [rad/s], omega_dot [rad/s²]; the aircraft's
+    perceived signals of this sample ``ac`` and of the first ``ac0``; the vestibular
+    coefficients; r_z [m]; the joints ``geo`` (:func:`_geo_tuple`) and the limits ``lim``
+    (:func:`_lim_tuple`)), so that the loop over lanes has a single array to check for
+    aliasing. The body is straight-line: ``init`` (block-uniform) only selects, every load is
+    unconditional, so that the lane loop vectorises without masked loads or stores; the
+    values stay in registers from the filters to the sums. ``outs`` (a constant in each copy
+    of the lane loop) stores the ``O_*`` outputs; the scoring loop leaves them out. Without
+    ``counts`` the samples beyond a limit or threshold are not counted (``M_N_*`` slots left
+    as they are): an optimiser's score needs none of them.
+    """
+    fx, fy, fz, p, q, r, pd, qd, rd = _limited_inputs(ws, l, uin, g)
+    th_t, th_td, th_tdd, ph_t, ph_td, ph_tdd, sth_t, ct = _tilt_coordination(
+        ws, l, fx, fy, init, dt, g)
+    # ----- rotational channel: Euler rates at the previous attitude, high-pass, integrate
+    u_rot0, u_rot1, u_rot2, ud_rot0, ud_rot1, ud_rot2 = _rotational_demand(
+        ws, l, init, p, q, r, pd, qd, rd, ph_t, sth_t, ct)
     a_r, ad_r, add_r = _hp_rot(ws, l, 0, u_rot0, ud_rot0, init)
     a_p, ad_p, add_p = _hp_rot(ws, l, 1, u_rot1, ud_rot1, init)
     a_y, ad_y, add_y = _hp_rot(ws, l, 2, u_rot2, ud_rot2, init)
@@ -779,165 +971,39 @@ def _lane(ws: np.ndarray, l: int, init: bool, outs: bool, counts: bool, uin: tup
     phidd = add_r + ph_tdd
     thedd = add_p + th_tdd
     psidd = add_y
-    _put(ws, W_ST + S_BETA_D, l, phid)
-    _put(ws, W_ST + S_BETA_D + 1, l, thed)
-    _put(ws, W_ST + S_BETA_D + 2, l, psid)
-    sf, cfi = sincos(phi)
-    sth, cth = sincos(the)
-    sps, cps = sincos(psi)
-    _put(ws, W_ST + S_TRIG, l, sf)
-    _put(ws, W_ST + S_TRIG + 1, l, cfi)
-    _put(ws, W_ST + S_TRIG + 2, l, sth)
-    _put(ws, W_ST + S_TRIG + 3, l, cth)
-    # L_IS (body to inertial), 3-2-1
-    l00 = cth * cps
-    l01 = sf * sth * cps - cfi * sps
-    l02 = cfi * sth * cps + sf * sps
-    l10 = cth * sps
-    l11 = sf * sth * sps + cfi * cps
-    l12 = cfi * sth * sps - sf * cps
-    l20 = -sth
-    l21 = sf * cth
-    l22 = cfi * cth
-
+    sf, cfi, sth, cth, lis = _attitude(ws, l, phi, the, psi, phid, thed, psid)
+    l00, l01, l02, l10, l11, l12, l20, l21, l22 = lis
 
     # ----- translational channel: a_I = L_IS f + g_I, high-pass, double integration
     px, vx, ax = _hp_trans(ws, l, 0, l00 * fx + l01 * fy + l02 * fz, init)
     py, vy, ay = _hp_trans(ws, l, 1, l10 * fx + l11 * fy + l12 * fz, init)
     pz, vz, az = _hp_trans(ws, l, 2, l20 * fx + l21 * fy + l22 * fz + g, init)
-
-    # ----- simulator specific force at the RC (Eqn 4): f_s = L_SI (a_I - g_I)
-    azg = az - g
-    fsx = l00 * ax + l10 * ay + l20 * azg
-    fsy = l01 * ax + l11 * ay + l21 * azg
-    fsz = l02 * ax + l12 * ay + l22 * azg
-    # body rates from Euler rates, and their derivative (exact)
-    wsx = phid - psid * sth
-    wsy = thed * cfi + psid * sf * cth
-    wsz = -thed * sf + psid * cfi * cth
-    wdx = phidd - psidd * sth - psid * thed * cth
-    wdy = (thedd * cfi - thed * phid * sf + psidd * sf * cth + psid * phid * cfi * cth
-           - psid * thed * sf * sth)
-    wdz = (-thedd * sf - thed * phid * cfi + psidd * cfi * cth - psid * phid * sf * cth
-           - psid * thed * cfi * sth)
-    # at the pilot's head (Eqn 5): f + w_dot x r_z + w x (w x r_z)
-    rx, ry, rz = rz3
-    cx = wsy * rz - wsz * ry
-    cy = wsz * rx - wsx * rz
-    cz = wsx * ry - wsy * rx
-    fpx = fsx + (wdy * rz - wdz * ry) + (wsy * cz - wsz * cy)
-    fpy = fsy + (wdz * rx - wdx * rz) + (wsz * cx - wsx * cz)
-    fpz = fsz + (wdx * ry - wdy * rx) + (wsx * cy - wsy * cx)
+    fpx, fpy, fpz, wsx, wsy, wsz, wdx, wdy, wdz = _head_motion(
+        lis, ax, ay, az, g, sf, cfi, sth, cth, phid, thed, psid, phidd, thedd, psidd, rz3)
 
     # ----- perception in the simulator
-    o = W_OUT
     pf0 = _perc(ws, W_ST + S_OTO, W_ST + S_OTO_U, l, fpx, init, oto)
     pf1 = _perc(ws, W_ST + S_OTO + 2, W_ST + S_OTO_U + 1, l, fpy, init, oto)
     pf2 = _perc(ws, W_ST + S_OTO + 4, W_ST + S_OTO_U + 2, l, fpz, init, oto)
     pw0 = _perc(ws, W_ST + S_CAN, W_ST + S_CAN_U, l, wsx, init, can)
     pw1 = _perc(ws, W_ST + S_CAN + 2, W_ST + S_CAN_U + 1, l, wsy, init, can)
     pw2 = _perc(ws, W_ST + S_CAN + 4, W_ST + S_CAN_U + 2, l, wsz, init, can)
-    # (the outputs in their slots; a scoring loop only needs the sums)
-    if outs:
-        _put(ws, o + O_PF, l, pf0)
-        _put(ws, o + O_PF + 1, l, pf1)
-        _put(ws, o + O_PF + 2, l, pf2)
-        _put(ws, o + O_PW, l, pw0)
-        _put(ws, o + O_PW + 1, l, pw1)
-        _put(ws, o + O_PW + 2, l, pw2)
-
-        _put(ws, o + O_POS, l, px)
-        _put(ws, o + O_POS + 1, l, py)
-        _put(ws, o + O_POS + 2, l, pz)
-        _put(ws, o + O_VEL, l, vx)
-        _put(ws, o + O_VEL + 1, l, vy)
-        _put(ws, o + O_VEL + 2, l, vz)
-        _put(ws, o + O_ACC, l, ax)
-        _put(ws, o + O_ACC + 1, l, ay)
-        _put(ws, o + O_ACC + 2, l, az)
-        _put(ws, o + O_BETA, l, phi)
-        _put(ws, o + O_BETA + 1, l, the)
-        _put(ws, o + O_BETA + 2, l, psi)
-        _put(ws, o + O_BETA_D, l, phid)
-        _put(ws, o + O_BETA_D + 1, l, thed)
-        _put(ws, o + O_BETA_D + 2, l, psid)
-        _put(ws, o + O_BETA_DD, l, phidd)
-        _put(ws, o + O_BETA_DD + 1, l, thedd)
-        _put(ws, o + O_BETA_DD + 2, l, psidd)
-        _put(ws, o + O_FSP, l, fpx)
-        _put(ws, o + O_FSP + 1, l, fpy)
-        _put(ws, o + O_FSP + 2, l, fpz)
-        _put(ws, o + O_WS, l, wsx)
-        _put(ws, o + O_WS + 1, l, wsy)
-        _put(ws, o + O_WS + 2, l, wsz)
-        _put(ws, o + O_WS_D, l, wdx)
-        _put(ws, o + O_WS_D + 1, l, wdy)
-        _put(ws, o + O_WS_D + 2, l, wdz)
-        _put(ws, o + O_TILT, l, th_t)
-        _put(ws, o + O_TILT + 1, l, ph_t)
-        _put(ws, o + O_TILT_D, l, th_td)
-        _put(ws, o + O_TILT_D + 1, l, ph_td)
+    perc = (pf0, pf1, pf2, pw0, pw1, pw2)
 
     # ----- hexapod inverse kinematics l_i = t + L_IS p_i - b_i [m]
-    lis = (l00, l01, l02, l10, l11, l12, l20, l21, l22)
     # (squared: the sums take min/max of the squares, see _leg2)
-    lg0 = _leg2(px, py, pz, lis, geo, 0)
-    lg1 = _leg2(px, py, pz, lis, geo, 1)
-    lg2 = _leg2(px, py, pz, lis, geo, 2)
-    lg3 = _leg2(px, py, pz, lis, geo, 3)
-    lg4 = _leg2(px, py, pz, lis, geo, 4)
-    lg5 = _leg2(px, py, pz, lis, geo, 5)
-    if outs:
-        _put(ws, o + O_LEG, l, math.sqrt(lg0))
-        _put(ws, o + O_LEG + 1, l, math.sqrt(lg1))
-        _put(ws, o + O_LEG + 2, l, math.sqrt(lg2))
-        _put(ws, o + O_LEG + 3, l, math.sqrt(lg3))
-        _put(ws, o + O_LEG + 4, l, math.sqrt(lg4))
-        _put(ws, o + O_LEG + 5, l, math.sqrt(lg5))
-
+    legs2 = (_leg2(px, py, pz, lis, geo, 0), _leg2(px, py, pz, lis, geo, 1),
+             _leg2(px, py, pz, lis, geo, 2), _leg2(px, py, pz, lis, geo, 3),
+             _leg2(px, py, pz, lis, geo, 4), _leg2(px, py, pz, lis, geo, 5))
+    # the envelope's signals in the order of out[0:18]
+    env = (px, py, pz, vx, vy, vz, ax, ay, az, phi, the, psi, phid, thed, psid, phidd, thedd,
+           psidd)
+    if outs:  # (the outputs in their slots; a scoring loop only needs the sums)
+        _store_outputs(ws, l, perc, env, (fpx, fpy, fpz, wsx, wsy, wsz, wdx, wdy, wdz),
+                       (th_t, ph_t, th_td, ph_td), legs2)
     # ----- metric sums (the values are still in registers)
-    _acc_axis(ws, l, 0, init, ac[0], ac0[0], pf0, lim[48])
-    _acc_axis(ws, l, 1, init, ac[1], ac0[1], pf1, lim[49])
-    _acc_axis(ws, l, 2, init, ac[2], ac0[2], pf2, lim[50])
-    _acc_axis(ws, l, 3, init, ac[3], ac0[3], pw0, lim[51])
-    _acc_axis(ws, l, 4, init, ac[4], ac0[4], pw1, lim[52])
-    _acc_axis(ws, l, 5, init, ac[5], ac0[5], pw2, lim[53])
-    if counts:  # (the counts: else dead code, compiled away with the flags below)
-        _count_thr(ws, l, 0, ac[0], pf0, lim[48])
-        _count_thr(ws, l, 1, ac[1], pf1, lim[49])
-        _count_thr(ws, l, 2, ac[2], pf2, lim[50])
-        _count_thr(ws, l, 3, ac[3], pw0, lim[51])
-        _count_thr(ws, l, 4, ac[4], pw1, lim[52])
-        _count_thr(ws, l, 5, ac[5], pw2, lim[53])
-    # envelope, in the order of out[0:18]: (pos, vel, acc) x (surge, sway, heave), then
-    # (angle, rate, acceleration) x (roll, pitch, yaw)
-    be = _acc_env(ws, l, 0, px, lim, 0.0)
-    be = _acc_env(ws, l, 1, py, lim, be)
-    be = _acc_env(ws, l, 2, pz, lim, be)
-    be = _acc_env(ws, l, 3, vx, lim, be)
-    be = _acc_env(ws, l, 4, vy, lim, be)
-    be = _acc_env(ws, l, 5, vz, lim, be)
-    be = _acc_env(ws, l, 6, ax, lim, be)
-    be = _acc_env(ws, l, 7, ay, lim, be)
-    be = _acc_env(ws, l, 8, az, lim, be)
-    be = _acc_env(ws, l, 9, phi, lim, be)
-    be = _acc_env(ws, l, 10, the, lim, be)
-    be = _acc_env(ws, l, 11, psi, lim, be)
-    be = _acc_env(ws, l, 12, phid, lim, be)
-    be = _acc_env(ws, l, 13, thed, lim, be)
-    be = _acc_env(ws, l, 14, psid, lim, be)
-    be = _acc_env(ws, l, 15, phidd, lim, be)
-    be = _acc_env(ws, l, 16, thedd, lim, be)
-    be = _acc_env(ws, l, 17, psidd, lim, be)
-    bl = _acc_leg(ws, l, 0, lg0, lim, 0.0)
-    bl = _acc_leg(ws, l, 1, lg1, lim, bl)
-    bl = _acc_leg(ws, l, 2, lg2, lim, bl)
-    bl = _acc_leg(ws, l, 3, lg3, lim, bl)
-    bl = _acc_leg(ws, l, 4, lg4, lim, bl)
-    bl = _acc_leg(ws, l, 5, lg5, lim, bl)
-    if counts:  # (else the exceedance flags above are dead code: compiled away)
-        _put(ws, W_M + M_N_ENV, l, _ld(ws, W_M + M_N_ENV, l) + be)
-        _put(ws, W_M + M_N_LEG, l, _ld(ws, W_M + M_N_LEG, l) + bl)
+    _perception_sums(ws, l, init, counts, ac, ac0, perc, lim)
+    _limit_sums(ws, l, counts, env, legs2, lim)
 
 
 @nb.njit(**_JIT)

@@ -39,7 +39,6 @@ from .base import MotionDrive, ParamSpec
 
 _JIT = dict(cache=True, fastmath={"nsz", "arcp", "contract", "afn"}, error_model="numpy",
             boundscheck=False)
-_ld, _put = K._ld, K._put
 #: output columns of the loop: pose (6), rate (6), accel (6), tilt pitch, roll and their
 #: rates (4), the six gain multipliers
 N_AOUT = 28
@@ -54,7 +53,8 @@ def _adaptive_loop(params: np.ndarray, inp: np.ndarray, dt: float, g: float,
     ``rate`` (6) the adaptation rates G, ``wp`` (6) the excursion weights, ``wv`` (3) the
     translational velocity weights, ``wd`` the weight of the gain's departure from 1. Lane 0 of
     a kernel workspace carries the CWA, lane 1 the sensitivity filters (same coefficients).
-    The CWA part is the kernel's ``_lane`` with the multipliers on the high-pass inputs.
+    The CWA part is the kernel's own stages (limiters, tilt coordination, rotational demand,
+    attitude, high-passes) with the multipliers on the high-pass inputs.
     """
     n_samp = inp.shape[0]
     ws = np.zeros(K.N_WS * K.LANES)
@@ -63,67 +63,19 @@ def _adaptive_loop(params: np.ndarray, inp: np.ndarray, dt: float, g: float,
     d = np.ones(6)
     dd = np.zeros(6)  # dδ/dt over the current step
     l = 0
-    cl, ck = K.W_CF + K.C_LIM_LEVEL, K.W_CF + K.C_LIM_KIND
     for n in range(n_samp):
         init = n == 0
         if has_tanh:
             K._tanh_prepass(ws, inp, n, g)
-        fxi, fyi, fzi = inp[n, 0], inp[n, 1], inp[n, 2]
-        pin, qin, rin = inp[n, 3], inp[n, 4], inp[n, 5]
-        pdin, qdin, rdin = inp[n, 6], inp[n, 7], inp[n, 8]
-        fx, sx = K._limit(fxi, _ld(ws, cl, l), _ld(ws, ck, l), _ld(ws, K.W_TANH, l))
-        fy, sy = K._limit(fyi, _ld(ws, cl + 1, l), _ld(ws, ck + 1, l), _ld(ws, K.W_TANH + 1, l))
-        fz, sz = K._limit(fzi + g, _ld(ws, cl + 2, l), _ld(ws, ck + 2, l),
-                          _ld(ws, K.W_TANH + 2, l))
-        fz -= g
-        p, sp_ = K._limit(pin, _ld(ws, cl + 3, l), _ld(ws, ck + 3, l), _ld(ws, K.W_TANH + 3, l))
-        q, sq_ = K._limit(qin, _ld(ws, cl + 4, l), _ld(ws, ck + 4, l), _ld(ws, K.W_TANH + 4, l))
-        r, sr_ = K._limit(rin, _ld(ws, cl + 5, l), _ld(ws, ck + 5, l), _ld(ws, K.W_TANH + 5, l))
-        pd = pdin * sp_
-        qd = qdin * sq_
-        rd = rdin * sr_
+        uin = (inp[n, 0], inp[n, 1], inp[n, 2], inp[n, 3], inp[n, 4], inp[n, 5], inp[n, 6],
+               inp[n, 7], inp[n, 8])
+        fx, fy, fz, p, q, r, pd, qd, rd = K._limited_inputs(ws, l, uin, g)
         # ----- tilt coordination (the kernel's, not adapted)
-        yx, yxd, yxdd = K._tilt_lp(ws, l, 0, fx, init)
-        yy, yyd, yydd = K._tilt_lp(ws, l, 1, fy, init)
-        rlim, alim = _ld(ws, K.W_CF + K.C_TILT_RATE, l), _ld(ws, K.W_CF + K.C_TILT_ACCEL, l)
-        tt, ttd, ttdd = K._tilt_target(yx, yxd, yxdd, g)
-        rl_t, rl_td, rl_tdd = K._rate_limit(tt, ttd, ttdd, _ld(ws, K.W_ST + K.S_TILT_ANG, l),
-                                            _ld(ws, K.W_ST + K.S_TILT_RATE, l), rlim, alim, dt)
-        th_t = tt if init else rl_t
-        th_td = 0.0 if init else rl_td
-        th_tdd = 0.0 if init else rl_tdd
-        sth_t, ct = K.sincos(th_t)
-        tnt = sth_t / ct
-        gc = g * ct
-        w_ = yy / gc
-        wd_ = (yyd + yy * tnt * th_td) / gc
-        wdd = (yydd + 2.0 * yyd * tnt * th_td + yy * (1.0 + 2.0 * tnt * tnt) * th_td * th_td
-               + yy * tnt * th_tdd) / gc
-        pt, ptd, ptdd = K._tilt_target(w_ * g, wd_ * g, wdd * g, g)
-        rl_p, rl_pd, rl_pdd = K._rate_limit(-pt, -ptd, -ptdd,
-                                            _ld(ws, K.W_ST + K.S_TILT_ANG + 1, l),
-                                            _ld(ws, K.W_ST + K.S_TILT_RATE + 1, l), rlim, alim,
-                                            dt)
-        ph_t = -pt if init else rl_p
-        ph_td = 0.0 if init else rl_pd
-        ph_tdd = 0.0 if init else rl_pdd
-        _put(ws, K.W_ST + K.S_TILT_ANG, l, th_t)
-        _put(ws, K.W_ST + K.S_TILT_ANG + 1, l, ph_t)
-        _put(ws, K.W_ST + K.S_TILT_RATE, l, th_td)
-        _put(ws, K.W_ST + K.S_TILT_RATE + 1, l, ph_td)
+        th_t, th_td, th_tdd, ph_t, ph_td, ph_tdd, sth_t, ct = K._tilt_coordination(
+            ws, l, fx, fy, init, dt, g)
         # ----- rotational demand (Euler rates at the previous attitude)
-        sf_i, cf_i = K.sincos(ph_t)
-        phd0, thd0 = _ld(ws, K.W_ST + K.S_BETA_D, l), _ld(ws, K.W_ST + K.S_BETA_D + 1, l)
-        sf, cfi = _ld(ws, K.W_ST + K.S_TRIG, l), _ld(ws, K.W_ST + K.S_TRIG + 1, l)
-        st_, ct_ = _ld(ws, K.W_ST + K.S_TRIG + 2, l), _ld(ws, K.W_ST + K.S_TRIG + 3, l)
-        phd0 = 0.0 if init else phd0
-        thd0 = 0.0 if init else thd0
-        sf = sf_i if init else sf
-        cfi = cf_i if init else cfi
-        st_ = sth_t if init else st_
-        ct_ = ct if init else ct_
-        u0, u1, u2, ud0, ud1, ud2 = K.euler_rate_demand(p, q, r, pd, qd, rd, sf, cfi, st_,
-                                                        ct_, phd0, thd0)
+        u0, u1, u2, ud0, ud1, ud2 = K._rotational_demand(ws, l, init, p, q, r, pd, qd, rd,
+                                                         ph_t, sth_t, ct)
         # adapted channels (lane 0: input δ u, its derivative δ u' + δ' u); sensitivities
         # (lane 1: the unscaled demand)
         a_r, ad_r, add_r = K._hp_rot(ws, 0, 0, d[3] * u0, d[3] * ud0 + dd[3] * u0, init)
@@ -135,25 +87,8 @@ def _adaptive_loop(params: np.ndarray, inp: np.ndarray, dt: float, g: float,
         phi, the, psi = a_r + ph_t, a_p + th_t, a_y
         phid, thed, psid = ad_r + ph_td, ad_p + th_td, ad_y
         phidd, thedd, psidd = add_r + ph_tdd, add_p + th_tdd, add_y
-        _put(ws, K.W_ST + K.S_BETA_D, l, phid)
-        _put(ws, K.W_ST + K.S_BETA_D + 1, l, thed)
-        _put(ws, K.W_ST + K.S_BETA_D + 2, l, psid)
-        sf, cfi = K.sincos(phi)
-        sth, cth = K.sincos(the)
-        sps, cps = K.sincos(psi)
-        _put(ws, K.W_ST + K.S_TRIG, l, sf)
-        _put(ws, K.W_ST + K.S_TRIG + 1, l, cfi)
-        _put(ws, K.W_ST + K.S_TRIG + 2, l, sth)
-        _put(ws, K.W_ST + K.S_TRIG + 3, l, cth)
-        l00 = cth * cps
-        l01 = sf * sth * cps - cfi * sps
-        l02 = cfi * sth * cps + sf * sps
-        l10 = cth * sps
-        l11 = sf * sth * sps + cfi * cps
-        l12 = cfi * sth * sps - sf * cps
-        l20 = -sth
-        l21 = sf * cth
-        l22 = cfi * cth
+        _, _, _, _, lis = K._attitude(ws, l, phi, the, psi, phid, thed, psid)
+        l00, l01, l02, l10, l11, l12, l20, l21, l22 = lis
         ux = l00 * fx + l01 * fy + l02 * fz
         uy = l10 * fx + l11 * fy + l12 * fz
         uz = l20 * fx + l21 * fy + l22 * fz + g
