@@ -91,9 +91,9 @@ def fingerprint(sources: Iterable[str | Path]) -> str:
     return _fingerprints[key]
 
 
-def _entry_path(root: Path, kind: str, inputs_json: str, fp: str) -> Path:
-    digest = hashlib.sha256(f"{kind}\n{fp}\n{inputs_json}".encode()).hexdigest()
-    return root / kind / f"{digest}.npz"
+def _entry_path(root: Path, kind: str, tag: str) -> Path:
+    """Where the entry of ``tag`` (its kind, fingerprint and inputs) lives."""
+    return root / kind / f"{hashlib.sha256(tag.encode()).hexdigest()}.npz"
 
 
 def _read(path: Path, tag: str) -> dict[str, np.ndarray] | None:
@@ -152,7 +152,7 @@ def cached_arrays(kind: str, inputs: dict[str, object], sources: Iterable[str | 
     inputs_json = json.dumps(inputs, sort_keys=True, allow_nan=True)
     fp = fingerprint(sources)
     tag = f"{kind}\n{fp}\n{inputs_json}"
-    path = _entry_path(root, kind, inputs_json, fp)
+    path = _entry_path(root, kind, tag)
     got = _read(path, tag)
     if got is not None:
         return got

@@ -46,6 +46,7 @@ from ..criteria.omct import (
     OmctTest,
     _amplitudes,
     _check_frequencies,
+    _fourier,
     _motion,
     _platform,
     check_tests,
@@ -89,8 +90,7 @@ def _grid(w: float) -> tuple[float, int]:
 
 def _coefficient(y: np.ndarray, u: np.ndarray, w: float, t: np.ndarray) -> complex:
     """``Y(jw) / U(jw)`` by the Fourier coefficients over whole periods."""
-    e = np.exp(-1j * w * t)
-    return complex(np.sum(y * e) / np.sum(u * e))
+    return _fourier(y, w, t) / _fourier(u, w, t)
 
 
 def _distortion(y: np.ndarray, w: float, t: np.ndarray) -> float:
