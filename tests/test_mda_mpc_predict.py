@@ -120,6 +120,9 @@ def test_predictor_file_round_trip_and_errors(tmp_path) -> None:
         P.load_predictor(tmp_path / "bad.csv")
     with pytest.raises(TuningError, match="no such file"):
         P.load_predictor("not-a-predictor")
+    (tmp_path / "unit.csv").write_text(text.replace("pitch@9,", "pitch@1s,"))
+    with pytest.raises(TuningError, match="TAU in seconds"):
+        P.load_predictor(tmp_path / "unit.csv")
     with pytest.raises(TuningError, match="give both or neither"):
         MpcDrive(settings={"prediction": "fitted"})
     with pytest.raises(TuningError, match="fitted over 0.1 s"):

@@ -208,7 +208,11 @@ def _from_frame(df: pd.DataFrame, where: str) -> Predictor:
     dt = float(t[1] - t[0])
     if dt <= 0 or not np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-9) or abs(t[0]) > 1e-12:
         raise TuningError(f"{where}: t_s must start at 0 and be evenly spaced")
-    taus = sorted({float(c.split("@")[1]) for c in df.columns if "@" in c} - {0.0})
+    try:
+        taus = sorted({float(c.split("@", 1)[1]) for c in df.columns if "@" in c} - {0.0})
+    except ValueError:
+        raise TuningError(f"{where}: a column AXIS@TAU needs TAU in seconds (e.g. surge@0.3); "
+                          f"found {[c for c in df.columns if '@' in c]}") from None
     feats = (0.0, *taus)
     coef = np.empty((len(df), 6, len(feats)))
     for f, tau in enumerate(feats):
